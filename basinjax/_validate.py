@@ -1,0 +1,165 @@
+"""Checks of user input, run in Python before anything is traced by JAX.
+
+One message shape throughout: the argument back-quoted, what was given, what is
+allowed. `TypeError` for the wrong kind of thing, `ValueError` for a bad value.
+"""
+
+import math
+import numbers
+from collections.abc import Mapping
+
+import numpy as np
+
+
+def check_positive_int(value, name: str, *, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"`{name}` must be an int; got {value!r}.")
+    if value < minimum:
+        raise ValueError(f"`{name}` must be an int >= {minimum}; got {value}.")
+    return int(value)
+
+
+def check_positive_float(value, name: str, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"`{name}` must be a real number; got {value!r}.")
+    value = float(value)
+    ok = value >= 0 if allow_zero else value > 0
+    if not (math.isfinite(value) and ok):
+        what = "non-negative" if allow_zero else "positive"
+        raise ValueError(f"`{name}` must be a finite {what} number; got {value}.")
+    return value
+
+
+def check_seed(seed) -> int:
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
+        raise TypeError(f"`seed` must be an int; got {seed!r}.")
+    if not 0 <= seed < 2**32:
+        raise ValueError(f"`seed` must be in [0, 2**32); got {seed}.")
+    return int(seed)
+
+
+def check_settings(s) -> None:
+    for name in ("steps_per_period", "window", "max_period", "min_blocks"):
+        check_positive_int(getattr(s, name), name)
+    for name in ("max_blocks", "lanes", "chunk_size", "max_attractors"):
+        check_positive_int(getattr(s, name), name)
+    for name in (
+        "dt",
+        "sample_dt",
+        "settle_tol",
+        "period_tol",
+        "cluster_tol",
+        "rest_tol",
+    ):
+        check_positive_float(getattr(s, name), name)
+    check_positive_float(s.divergence_bound, "divergence_bound")
+    if s.window < 2 * s.max_period:
+        raise ValueError(
+            f"`window` must hold two repeats of the longest period: need window >= "
+            f"2 * max_period = {2 * s.max_period}; got {s.window}."
+        )
+    if not s.settle_tol <= s.period_tol:
+        raise ValueError(f"`period_tol` ({s.period_tol}) must be >= `settle_tol` ({s.settle_tol}).")
+    if s.window % 2:
+        raise ValueError(f"`window` must be even (it is split in halves); got {s.window}.")
+    if s.min_blocks < s.window:
+        raise ValueError(
+            f"`min_blocks` must be at least `window` ({s.window}); got {s.min_blocks}."
+        )
+    if s.max_blocks < s.min_blocks:
+        raise ValueError(f"`max_blocks` ({s.max_blocks}) must be >= `min_blocks` ({s.min_blocks}).")
+    if s.dt > s.sample_dt:
+        raise ValueError(f"`dt` ({s.dt}) must not exceed `sample_dt` ({s.sample_dt}).")
+    if s.dtype not in ("float64", "float32"):
+        raise ValueError(f"`dtype` must be 'float64' or 'float32'; got {s.dtype!r}.")
+    if s.solver is not None:
+        import diffrax
+
+        if not isinstance(s.solver, diffrax.AbstractSolver):
+            raise TypeError(f"`solver` must be None or a diffrax.AbstractSolver; got {s.solver!r}.")
+
+
+def check_model_fields(vector_field, names, period, angles, templates, settings):
+    if not callable(vector_field):
+        raise TypeError(f"`vector_field` must be callable; got {vector_field!r}.")
+    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+        raise TypeError(f"`names` must be a sequence of str; got {names!r}.")
+    names = tuple(names)
+    if not names:
+        raise ValueError("`names` must name at least one state coordinate.")
+    if len(set(names)) != len(names):
+        raise ValueError(f"`names` must be unique; got {names}.")
+    angles = (angles,) if isinstance(angles, str) else tuple(angles)
+    unknown = [a for a in angles if a not in names]
+    if unknown:
+        raise ValueError(f"`angles` {unknown} are not in `names` {names}.")
+    if period is not None:
+        period = check_positive_float(period, "period")
+    from .model import AttractorTemplate
+    from .settings import Settings
+
+    for t in templates:
+        if not isinstance(t, AttractorTemplate):
+            raise TypeError(f"`templates` must hold AttractorTemplate; got {t!r}.")
+    if settings is not None and not isinstance(settings, Settings):
+        raise TypeError(f"`settings` must be a basinjax.Settings; got {settings!r}.")
+    return names, angles, period
+
+
+def check_vector_field_output(out, dim: int, model_name: str) -> None:
+    shape = getattr(out, "shape", None)
+    if shape != (dim,):
+        raise ValueError(
+            f"`vector_field` of {model_name} must return an array of shape ({dim},) "
+            f"like the state; it returned {shape if shape is not None else type(out)}."
+        )
+    if not np.issubdtype(out.dtype, np.floating):
+        raise TypeError(
+            f"`vector_field` of {model_name} must return floats; it returned {out.dtype}."
+        )
+
+
+def check_ranges(ranges, names) -> tuple[np.ndarray, np.ndarray]:
+    """`ranges` -> (low, high) arrays ordered as `names`; low == high for fixed ones."""
+    if not isinstance(ranges, Mapping):
+        raise TypeError(f"`ranges` must be a dict name -> (low, high) or number; got {ranges!r}.")
+    unknown = [k for k in ranges if k not in names]
+    if unknown:
+        raise ValueError(
+            f"`ranges` has unknown coordinate(s) {unknown}; the model's state is {names}."
+        )
+    missing = [n for n in names if n not in ranges]
+    if missing:
+        raise ValueError(
+            f"`ranges` is missing {missing}: give (low, high) or a fixed number for "
+            f"every state coordinate {names}."
+        )
+    low, high = [], []
+    for n in names:
+        lo, hi = _bounds(ranges[n], n)
+        low.append(lo)
+        high.append(hi)
+    return np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
+
+
+def _bounds(value, name):
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"`ranges[{name!r}]` must be finite; got {value}.")
+        return value, value
+    try:
+        lo, hi = value
+        lo, hi = float(lo), float(hi)
+    except (TypeError, ValueError):
+        raise TypeError(
+            f"`ranges[{name!r}]` must be (low, high) or a number; got {value!r}."
+        ) from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ValueError(f"`ranges[{name!r}]` must be finite; got ({lo}, {hi}).")
+    if not lo < hi:
+        raise ValueError(
+            f"`ranges[{name!r}]` needs low < high; got ({lo}, {hi}). "
+            "Give a single number to hold a coordinate fixed."
+        )
+    return lo, hi

@@ -1,0 +1,86 @@
+"""The attractor table on the host: descriptions, template matching, names, order.
+
+`identify.group` leaves a table of feature vectors, one per attractor found. Here each
+entry becomes a description (kind, period, winding, extremes); a model's templates
+name the entries they match (entries matched by the same template are merged: the
+template defines the attractor); the rest get generated names such as `P2`, `R1+`,
+`FP`, with `a`, `b`, ... when several share one. Names do not depend on the order in
+which trials were integrated.
+"""
+
+import numpy as np
+
+from .integrate import Layout
+from .model import ODEModel
+from .settings import Settings
+
+UNRESOLVED = "unresolved"
+DIVERGED = "diverged"
+
+
+def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) -> dict:
+    """Human-readable description of one table entry (see `AttractorTemplate`)."""
+    lay = Layout.of(model)
+    E, D = lay.n_embed, lay.dim
+    emb = model.embedded_names
+    period = int(disc[0])
+    desc: dict = {"period": period}
+    if lay.forced:
+        mn, mean, mx = (feats[i * E : (i + 1) * E] for i in range(3))
+        lo, hi = feats[3 * E : 3 * E + D], feats[3 * E + D :]
+        desc["winding"] = {a: disc[1 + j] / period for j, a in enumerate(model.angles)}
+        for key, v in (("min", mn), ("mean", mean), ("max", mx)):
+            desc[key] = dict(zip(emb, v.tolist(), strict=True))
+    else:
+        lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D :]
+        desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
+        desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
+    desc["lo"] = dict(zip(model.names, lo.tolist(), strict=True))
+    desc["hi"] = dict(zip(model.names, hi.tolist(), strict=True))
+    rotating = any(w != 0 for w in desc["winding"].values())
+    if rotating:
+        desc["kind"] = "rotation"
+    elif np.all(hi - lo < s.rest_tol):
+        desc["kind"] = "fixed_point"
+    else:
+        desc["kind"] = "periodic" if lay.forced else "limit_cycle"
+    return desc
+
+
+def _base_name(desc: dict) -> str:
+    kind, period = desc["kind"], desc["period"]
+    if kind == "fixed_point":
+        return "FP"
+    if kind == "rotation":
+        sign = "+" if sum(desc["winding"].values()) > 0 else "-"
+        return f"R{period or ''}{sign}"
+    if kind == "periodic":
+        return f"P{period}"
+    return "LC"
+
+
+def name_table(model: ODEModel, descs: list[dict]) -> tuple[list[str], np.ndarray]:
+    """Names of the attractors and, per table entry, its index among them.
+
+    Template names come first in the model's template order, then generated names in
+    sorted order; entries matched by one template share its index.
+    """
+    assigned: list[str | None] = [None] * len(descs)
+    for i, d in enumerate(descs):
+        for t in model.templates:
+            if t.predicate(d):
+                assigned[i] = t.name
+                break
+    template_names = [t.name for t in model.templates if t.name in assigned]
+    generated: dict[str, list[int]] = {}
+    for i, d in enumerate(descs):
+        if assigned[i] is None:
+            generated.setdefault(_base_name(d), []).append(i)
+    for base, members in generated.items():
+        # Order same-base entries by their mean features: stable across runs.
+        members.sort(key=lambda i: tuple(round(v, 3) for v in descs[i]["lo"].values()))
+        for j, i in enumerate(members):
+            assigned[i] = base if len(members) == 1 else f"{base}{chr(ord('a') + j)}"
+    names = template_names + sorted({a for a in assigned if a not in template_names})
+    index = np.array([names.index(a) for a in assigned], dtype=np.int64)
+    return names, index

@@ -1,0 +1,157 @@
+"""Attractor identification: settling, features, grouping and naming.
+
+No classifier is written per model. From the ring of a trial's last `window` block
+records (see `integrate`):
+
+- **forced** models: the trial has settled on a period-P orbit when its stroboscopic
+  samples (and angle advances) repeat with period P to within `settle_tol` over the
+  whole window for some P <= `max_period`; its period is the smallest P whose samples
+  repeat to within the coarser `period_tol` (a decaying remnant of a transient does not
+  make a period-1 orbit look like period 3). Its features are
+  the minimum, mean and maximum of each embedded coordinate over the last P samples
+  and the extremes of each state coordinate over the last P periods of steps: all
+  independent of the phase at which the trial entered the orbit, and different for
+  mirror-image orbits. (Extremes of a rotating angle are meaningless and set to 0.)
+- **autonomous** models: the trial has settled when the extremes of each state
+  coordinate over the two halves of the window agree to `settle_tol` (angles that
+  rotate are compared by direction instead). Features: the extremes, plus each
+  angle's mean rotation rate.
+
+Discrete features (period; turns per period of each angle, or its rotation direction)
+must match exactly, continuous ones to `cluster_tol`, for two trials to share an
+attractor. `group` assigns labels chunk by chunk against a growing table whose first
+entry for an attractor is the first trial found on it.
+"""
+
+import jax
+import jax.numpy as jnp
+
+from .settings import Settings
+
+
+def feature_sizes(lay) -> tuple[int, int]:
+    """(continuous, discrete) feature counts for a model layout."""
+    E, D, A = lay.n_embed, lay.dim, len(lay.angles)
+    if lay.forced:
+        return 3 * E + 2 * D, 1 + A
+    return 2 * D + A, 1 + A
+
+
+def _split(lay, ring):
+    """(end, lo, hi, advance) columns of a ring of records."""
+    E, D, A = lay.n_embed, lay.dim, len(lay.angles)
+    return (
+        ring[:, :E],
+        ring[:, E : E + D],
+        ring[:, E + D : E + 2 * D],
+        ring[:, E + 2 * D : E + 2 * D + A],
+    )
+
+
+def _angle_mask(lay, rotating):
+    """(state,) mask of the angles that rotate: their extremes carry no information."""
+    mask = jnp.zeros((lay.dim,), bool)
+    if lay.angles:
+        mask = mask.at[jnp.array(lay.angles)].set(rotating)
+    return mask
+
+
+def judge(lay, s: Settings, ring):
+    """(settled, features, discrete features) of one trial from its ring buffer."""
+    if lay.forced:
+        return _judge_forced(lay, s, ring)
+    return _judge_autonomous(lay, s, ring)
+
+
+def _judge_forced(lay, s: Settings, ring):
+    end, lo, hi, adv = _split(lay, ring)
+    W = ring.shape[0]
+    comparable = jnp.concatenate([end, adv], axis=1)
+    errors = jnp.stack(
+        [jnp.max(jnp.abs(comparable[p:] - comparable[:-p])) for p in range(1, s.max_period + 1)]
+    )
+    settled = jnp.any(errors < s.settle_tol)  # NaN (unfilled ring) compares False
+    period = jnp.where(settled, jnp.argmax(errors < s.period_tol) + 1, 0)
+    last = (jnp.arange(W) >= W - period)[:, None]
+    big = jnp.asarray(jnp.inf, ring.dtype)
+    p = jnp.maximum(period, 1).astype(ring.dtype)
+    turns = jnp.round(jnp.sum(jnp.where(last, adv, 0.0), axis=0) / (2 * jnp.pi))
+    skip = _angle_mask(lay, turns != 0)
+    feats = jnp.concatenate(
+        [
+            jnp.min(jnp.where(last, end, big), axis=0),
+            jnp.sum(jnp.where(last, end, 0.0), axis=0) / p,
+            jnp.max(jnp.where(last, end, -big), axis=0),
+            jnp.where(skip, 0.0, jnp.min(jnp.where(last, lo, big), axis=0)),
+            jnp.where(skip, 0.0, jnp.max(jnp.where(last, hi, -big), axis=0)),
+        ]
+    )
+    disc = jnp.concatenate([period[None], turns.astype(jnp.int32)]).astype(jnp.int32)
+    return settled, feats, disc
+
+
+def _judge_autonomous(lay, s: Settings, ring):
+    _, lo, hi, adv = _split(lay, ring)
+    W = ring.shape[0]
+    h = W // 2
+    lo1, lo2 = jnp.min(lo[:h], axis=0), jnp.min(lo[h:], axis=0)
+    hi1, hi2 = jnp.max(hi[:h], axis=0), jnp.max(hi[h:], axis=0)
+    turn1, turn2 = jnp.sum(adv[:h], axis=0), jnp.sum(adv[h:], axis=0)
+    # An angle rotates when it turns at least once in each half, the same way.
+    rot1, rot2 = jnp.abs(turn1) > 2 * jnp.pi, jnp.abs(turn2) > 2 * jnp.pi
+    rotating = rot1 & rot2 & (jnp.sign(turn1) == jnp.sign(turn2))
+    consistent = jnp.all(rot1 == rot2) & jnp.all(~rot1 | rotating)
+    direction = jnp.where(rotating, jnp.sign(turn1 + turn2), 0).astype(jnp.int32)
+    skip = _angle_mask(lay, rotating)
+    diff = jnp.maximum(jnp.abs(lo1 - lo2), jnp.abs(hi1 - hi2))
+    settled = jnp.all(jnp.where(skip, 0.0, diff) < s.settle_tol) & consistent
+    rate = (turn1 + turn2) / (W * s.sample_dt)
+    feats = jnp.concatenate(
+        [
+            jnp.where(skip, 0.0, jnp.minimum(lo1, lo2)),
+            jnp.where(skip, 0.0, jnp.maximum(hi1, hi2)),
+            rate,
+        ]
+    )
+    disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction])
+    return settled, feats, disc
+
+
+def _match(feats, disc, t_feats, t_disc, tol):
+    """(trial, entry) matrix: same discrete features and continuous ones within tol."""
+    same = jnp.all(disc[:, None, :] == t_disc[None, :, :], axis=-1)
+    close = jnp.all(jnp.abs(feats[:, None, :] - t_feats[None, :, :]) <= tol, axis=-1)
+    return same & close
+
+
+@jax.jit
+def group(feats, disc, valid, table_feats, table_disc, n_used, tol):
+    """Label trials against the attractor table, adding entries for new attractors.
+
+    **Arguments:**
+
+    - `feats`, `disc`: features of a batch of trials; `valid`: which have settled.
+    - `table_feats`, `table_disc`, `n_used`: the table so far (fixed capacity K).
+
+    **Returns:** `(labels, table_feats, table_disc, n_used)`; label -1 for trials not
+    valid, or beyond the table's capacity.
+    """
+    K = table_feats.shape[0]
+    used = jnp.arange(K) < n_used
+    m = _match(feats, disc, table_feats, table_disc, tol) & used[None, :] & valid[:, None]
+    labels = jnp.where(jnp.any(m, axis=1), jnp.argmax(m, axis=1), -1)
+
+    def cond(c):
+        labels, _, _, n = c
+        return jnp.any(valid & (labels < 0)) & (n < K)
+
+    def body(c):
+        labels, tf, td, n = c
+        j = jnp.argmax(valid & (labels < 0))
+        tf, td = tf.at[n].set(feats[j]), td.at[n].set(disc[j])
+        new = _match(feats, disc, tf[n][None], td[n][None], tol)[:, 0]
+        labels = jnp.where(valid & (labels < 0) & new, n, labels)
+        labels = labels.at[j].set(n)  # a NaN-free rep always matches itself
+        return labels, tf, td, n + 1
+
+    return jax.lax.while_loop(cond, body, (labels, table_feats, table_disc, n_used))

@@ -1,0 +1,252 @@
+"""The ensemble engine: integrate many trials to their attractors, never storing orbits.
+
+Time is cut into *blocks*: one forcing period for a forced model, `sample_dt` for an
+autonomous one. A block is a fixed number of RK steps (a static trip count, so a GPU
+syncs with the host once per block, not once per step). Each block reduces to one
+*record* per trial: the embedded end state (angles as cos/sin), the minimum and
+maximum of the raw state over the block's steps, and each angle's advance. The
+last `window` records of a trial sit in a ring buffer; `identify` decides from it
+whether the trial has settled and what its features are.
+
+Trials run in a *lane pool*: `lanes` trials side by side under `vmap`. A lane whose
+trial settles (or diverges, or runs out of blocks) writes its result and takes the
+next trial from the queue, so the batch never waits for its slowest trial. The pool
+is carried from one queue (chunk) to the next and flushed once at the end.
+"""
+
+from typing import NamedTuple
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float, Int
+
+from . import identify
+from .model import ODEModel
+from .settings import Settings
+
+# Status codes of a finished trial (the `status` variable of a result).
+SETTLED, UNRESOLVED, DIVERGED = 0, 1, 2
+
+
+class Layout(eqx.Module):
+    """Static shape bookkeeping of one model's records."""
+
+    dim: int = eqx.field(static=True)
+    angles: tuple[int, ...] = eqx.field(static=True)
+    plain: tuple[int, ...] = eqx.field(static=True)
+    forced: bool = eqx.field(static=True)
+
+    @property
+    def n_embed(self) -> int:
+        return self.dim + len(self.angles)
+
+    @property
+    def n_record(self) -> int:
+        return self.n_embed + 2 * self.dim + len(self.angles)
+
+    @staticmethod
+    def of(model: ODEModel) -> "Layout":
+        angles = model.angle_index
+        plain = tuple(i for i in range(model.dim) if i not in angles)
+        return Layout(model.dim, angles, plain, model.period is not None)
+
+    def embed(self, y: Float[Array, " state"]) -> Float[Array, " embed"]:
+        # Same order as ODEModel.embedded_names.
+        parts = []
+        for i in range(self.dim):
+            if i in self.angles:
+                parts += [jnp.cos(y[i]), jnp.sin(y[i])]
+            else:
+                parts.append(y[i])
+        return jnp.stack(parts)
+
+
+class Pool(NamedTuple):
+    """Trials in flight: global trial index (-1: idle lane), state, block count, ring."""
+
+    idx: Int[Array, " lane"]
+    y: Float[Array, "lane state"]
+    k: Int[Array, " lane"]
+    ring: Float[Array, "lane window record"]
+
+
+class Finished(NamedTuple):
+    """Trials finished during one call, packed at the front; `idx` -1 past `count`."""
+
+    idx: Int[Array, " slot"]
+    status: Int[Array, " slot"]
+    blocks: Int[Array, " slot"]
+    features: Float[Array, "slot feature"]
+    disc: Int[Array, "slot disc"]
+    final: Float[Array, "slot state"]
+    count: Int[Array, ""]
+
+
+def block_steps(model: ODEModel, s: Settings) -> tuple[float, int]:
+    """(duration, steps) of one block."""
+    if model.period is not None:
+        return model.period, s.steps_per_period
+    steps = max(1, int(round(s.sample_dt / s.dt)))
+    return s.sample_dt, steps
+
+
+def _rk4(f, t, y, h, args):
+    # Classical RK4 written out: measured 1.5x faster per step than diffrax's generic
+    # Runge-Kutta step with the same tableau (no error estimate or dense output).
+    k1 = f(t, y, args)
+    k2 = f(t + h / 2, y + (h / 2) * k1, args)
+    k3 = f(t + h / 2, y + (h / 2) * k2, args)
+    k4 = f(t + h, y + h * k3, args)
+    return y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _make_step(model: ODEModel, s: Settings):
+    """step(t, y, state, h) -> (y, state); `state` is diffrax's solver state or None."""
+    if s.solver is None:
+        return lambda t, y, state, h: (
+            _rk4(model.vector_field, t, y, h, model.args),
+            state,
+        )
+    import diffrax
+
+    term = diffrax.ODETerm(model.vector_field)
+    solver = s.solver
+
+    def step(t, y, state, h):
+        y1, _, _, state, _ = solver.step(term, t, t + h, y, model.args, state, False)
+        return y1, state
+
+    return step
+
+
+def integrate_block(model: ODEModel, s: Settings, k, y):
+    """Integrate one trial over block `k` from `y`; return (wrapped end state, record)."""
+    lay = Layout.of(model)
+    duration, n = block_steps(model, s)
+    h = duration / n
+    t0 = k * duration
+    step = _make_step(model, s)
+    state = None
+    if s.solver is not None:
+        import diffrax
+
+        state = s.solver.init(diffrax.ODETerm(model.vector_field), t0, t0 + h, y, model.args)
+
+    def body(i, c):
+        y, state, lo, hi = c
+        y, state = step(t0 + i * h, y, state, h)
+        # Extremes of the raw state: no trigonometry per step. Angles are continuous
+        # within a block (wrapped only at its end), so their extremes are too.
+        return y, state, jnp.minimum(lo, y), jnp.maximum(hi, y)
+
+    y1, _, lo, hi = jax.lax.fori_loop(0, n, body, (y, state, y, y))
+    ang = jnp.array(lay.angles, dtype=int)
+    advance = y1[ang] - y[ang]
+    # Wrap angles to [-pi, pi) so that long rotations keep full precision.
+    y1 = y1.at[ang].set(jnp.mod(y1[ang] + jnp.pi, 2 * jnp.pi) - jnp.pi)
+    record = jnp.concatenate([lay.embed(y1), lo, hi, advance])
+    return y1, record
+
+
+def empty_pool(model: ODEModel, s: Settings, dtype) -> Pool:
+    lay = Layout.of(model)
+    L = s.lanes
+    return Pool(
+        idx=jnp.full((L,), -1, dtype=jnp.int32),
+        y=jnp.zeros((L, lay.dim), dtype),
+        k=jnp.zeros((L,), jnp.int32),
+        ring=jnp.full((L, s.window, lay.n_record), jnp.nan, dtype),
+    )
+
+
+def _diverged(lay: Layout, y, bound):
+    plain = jnp.array(lay.plain, dtype=int)
+    big = jnp.any(jnp.abs(y[plain]) > bound) if lay.plain else False
+    return ~jnp.all(jnp.isfinite(y)) | big
+
+
+@eqx.filter_jit
+def run_queue(
+    model: ODEModel,
+    s: Settings,
+    pool: Pool,
+    queue_idx: Int[Array, " queue"],
+    queue_y0: Float[Array, "queue state"],
+    n_queue: Int[Array, ""],
+    flush: Bool[Array, ""],
+) -> tuple[Pool, Finished]:
+    """Feed a queue of trials through the lane pool.
+
+    Returns when the queue is exhausted (or, with `flush`, when every lane is idle),
+    with the pool still holding the trials in flight and the trials finished so far.
+    Compiled once per model, settings and queue length.
+    """
+    lay = Layout.of(model)
+    L, Q = pool.idx.shape[0], queue_idx.shape[0]
+    n_feat, n_disc = identify.feature_sizes(lay)
+    dtype = pool.y.dtype
+    slots = Q + L
+    out = Finished(
+        idx=jnp.full((slots,), -1, jnp.int32),
+        status=jnp.zeros((slots,), jnp.int32),
+        blocks=jnp.zeros((slots,), jnp.int32),
+        features=jnp.full((slots, n_feat), jnp.nan, dtype),
+        disc=jnp.zeros((slots, n_disc), jnp.int32),
+        final=jnp.full((slots, lay.dim), jnp.nan, dtype),
+        count=jnp.zeros((), jnp.int32),
+    )
+    block = jax.vmap(lambda k, y: integrate_block(model, s, k, y))
+    judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
+
+    def refill(pool, qpos):
+        free = pool.idx < 0
+        rank = jnp.cumsum(free) - 1
+        src = qpos + rank
+        take = free & (src < n_queue)
+        src = jnp.clip(src, 0, Q - 1)
+        pool = Pool(
+            idx=jnp.where(take, queue_idx[src], pool.idx),
+            y=jnp.where(take[:, None], queue_y0[src], pool.y),
+            k=jnp.where(take, 0, pool.k),
+            ring=jnp.where(take[:, None, None], jnp.nan, pool.ring),
+        )
+        return pool, qpos + jnp.sum(take, dtype=jnp.int32)
+
+    def cond(c):
+        pool, qpos, _ = c
+        return (qpos < n_queue) | (flush & jnp.any(pool.idx >= 0))
+
+    def body(c):
+        pool, qpos, out = c
+        pool, qpos = refill(pool, qpos)
+        y, rec = block(pool.k, pool.y)
+        ring = jnp.concatenate([pool.ring[:, 1:], rec[:, None]], axis=1)
+        k = pool.k + 1
+        settled, feats, disc = judge(ring)
+        active = pool.idx >= 0
+        diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
+        settled = settled & (k >= s.min_blocks) & ~diverged
+        timeout = k >= s.max_blocks
+        done = active & (settled | diverged | timeout)
+        status = jnp.where(diverged, DIVERGED, jnp.where(settled, SETTLED, UNRESOLVED))
+        pos = jnp.where(done, out.count + jnp.cumsum(done, dtype=jnp.int32) - 1, slots)
+        out = Finished(
+            idx=out.idx.at[pos].set(pool.idx, mode="drop"),
+            status=out.status.at[pos].set(status, mode="drop"),
+            blocks=out.blocks.at[pos].set(k, mode="drop"),
+            features=out.features.at[pos].set(feats, mode="drop"),
+            disc=out.disc.at[pos].set(disc, mode="drop"),
+            final=out.final.at[pos].set(y, mode="drop"),
+            count=out.count + jnp.sum(done, dtype=jnp.int32),
+        )
+        pool = Pool(idx=jnp.where(done, -1, pool.idx), y=y, k=k, ring=ring)
+        return pool, qpos, out
+
+    pool, _, out = jax.lax.while_loop(cond, body, (pool, jnp.zeros((), jnp.int32), out))
+    return pool, out
+
+
+def as_dtype(name: str):
+    return np.float64 if name == "float64" else np.float32

@@ -1,0 +1,153 @@
+"""Models: pure JAX vector fields with the metadata the method needs.
+
+`ODEModel` is a smooth system `dy/dt = f(t, y, args)`. `period` tells whether it is
+forced (stroboscopic sampling once per period) or autonomous; `angles` names the
+coordinates that live on the circle. A model may carry `templates`, which name the
+attractors it is known to have.
+"""
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import equinox as eqx
+import jax
+import numpy as np
+
+from .settings import Settings
+
+
+class AttractorTemplate(eqx.Module):
+    """Names an attractor by what it looks like.
+
+    **Arguments:**
+
+    - `name`: the name reported in results (e.g. `"I"`).
+    - `predicate`: `predicate(desc) -> bool`, called on the host with the attractor's
+        description: a dict with `kind` (`"fixed_point"`, `"periodic"`, `"rotation"`,
+        `"limit_cycle"`), `period` (forcing periods; 0 when unknown), `winding`
+        (`{angle: turns per period}`; autonomous: the direction, with `winding_rate`),
+        `lo`, `hi` (`{state: extreme over the orbit's steps}`; 0 for a rotating angle)
+        and, for forced models, `min`, `max`, `mean` over the stroboscopic samples
+        (`{embedded coordinate: value}`; angles embed as `cos(name)`, `sin(name)`).
+    - `description`: one line for people, stored with the result.
+    """
+
+    name: str = eqx.field(static=True)
+    predicate: Callable[[dict], bool] = eqx.field(static=True)
+    description: str = eqx.field(static=True, default="")
+
+
+class ODEModel(eqx.Module):
+    """A dynamical system `dy/dt = vector_field(t, y, args)`.
+
+    **Arguments:**
+
+    - `vector_field`: a pure JAX function of one state `y` (1-D, ordered as `names`);
+        written for one trial, basinjax vmaps it.
+    - `names`: the state coordinates, e.g. `("x", "phi", "xdot", "phidot")`.
+    - `args`: parameters passed to `vector_field` (a dict of floats is recorded as
+        provenance).
+    - `period`: forcing period of a forced system (samples are taken once a period);
+        `None` for an autonomous system.
+    - `angles`: names of coordinates on the circle; `vector_field` must be 2*pi
+        periodic in them. They are wrapped and their rotations are detected.
+    - `templates`: `AttractorTemplate`s naming known attractors.
+    - `settings`: a `Settings` overriding `basinjax.defaults` for this model.
+    - `name`: recorded in results.
+    - `labels`: LaTeX labels for plots, `{name: r"$\\dot{x}$"}`.
+    """
+
+    vector_field: Callable = eqx.field(static=True)
+    names: tuple[str, ...] = eqx.field(static=True)
+    args: Any = None
+    period: float | None = eqx.field(static=True, default=None)
+    angles: tuple[str, ...] = eqx.field(static=True, default=())
+    templates: tuple[AttractorTemplate, ...] = eqx.field(static=True, default=())
+    settings: Settings | None = eqx.field(static=True, default=None)
+    name: str = eqx.field(static=True, default="ODEModel")
+    labels: tuple[tuple[str, str], ...] = eqx.field(static=True, default=())
+
+    def __init__(
+        self,
+        vector_field: Callable,
+        names,
+        *,
+        args: Any = None,
+        period: float | None = None,
+        angles=(),
+        templates=(),
+        settings: Settings | None = None,
+        name: str = "ODEModel",
+        labels: Mapping[str, str] | None = None,
+    ):
+        from ._validate import check_model_fields
+
+        names, angles, period = check_model_fields(
+            vector_field, names, period, angles, templates, settings
+        )
+        self.vector_field = vector_field
+        self.names = names
+        self.args = args
+        self.period = period
+        self.angles = angles
+        self.templates = tuple(templates)
+        self.settings = settings
+        self.name = str(name)
+        self.labels = tuple((labels or {}).items())
+
+    @property
+    def dim(self) -> int:
+        return len(self.names)
+
+    @property
+    def angle_index(self) -> tuple[int, ...]:
+        return tuple(self.names.index(a) for a in self.angles)
+
+    @property
+    def embedded_names(self) -> tuple[str, ...]:
+        """Coordinates of the embedded state: angles become `cos(a)`, `sin(a)`."""
+        out = []
+        for n in self.names:
+            out += [f"cos({n})", f"sin({n})"] if n in self.angles else [n]
+        return tuple(out)
+
+    def label_of(self, name: str) -> str:
+        return dict(self.labels).get(name, name)
+
+    def params(self) -> dict[str, float]:
+        """Scalar parameters in `args`, for provenance (other args are not recorded)."""
+        if not isinstance(self.args, Mapping):
+            return {}
+        out = {}
+        for key, value in self.args.items():
+            arr = np.asarray(value)
+            if arr.ndim == 0 and np.issubdtype(arr.dtype, np.number):
+                out[str(key)] = float(arr)
+        return out
+
+    def with_args(self, **changes) -> "ODEModel":
+        """A copy with some `args` entries replaced (models are immutable)."""
+        new = dict(self.args or {})
+        unknown = set(changes) - set(new)
+        if unknown:
+            raise ValueError(
+                f"`{sorted(unknown)}` are not parameters of {self.name}; it has {sorted(new)}."
+            )
+        new.update(changes)
+        return eqx.tree_at(lambda m: m.args, self, new)
+
+    def check_vector_field(self, dtype) -> None:
+        """Trace `vector_field` once abstractly and check its output shape and dtype."""
+        from ._validate import check_vector_field_output
+
+        y = jax.ShapeDtypeStruct((self.dim,), dtype)
+        t = jax.ShapeDtypeStruct((), dtype)
+        try:
+            out = jax.eval_shape(self.vector_field, t, y, self.args)
+        except Exception as e:  # the user's function failed to trace: say so plainly
+            raise ValueError(
+                f"`vector_field` of {self.name} failed when called as "
+                f"f(t, y, args) with y of shape ({self.dim},): "
+                f"{type(e).__name__}: {e}"
+            ) from e
+        check_vector_field_output(out, self.dim, self.name)

@@ -1,0 +1,53 @@
+"""Damped pendulum with constant torque: bSTAB's published test case.
+
+    theta'' = -alpha theta' + T - K sin(theta)
+
+With alpha=0.1, T=0.5, K=1 it has a stable fixed point at theta = asin(T/K), omega = 0
+(basin stability 0.152 over theta in [-pi + asin(0.5), pi + asin(0.5)], omega in
+[-10, 10]) and a stable rotation (0.848) (Stender et al., bSTAB, SoftwareX 2021).
+Autonomous: no forcing period.
+"""
+
+import math
+
+import jax.numpy as jnp
+
+from ..model import AttractorTemplate, ODEModel
+
+PAPER_RANGES = {
+    "theta": (-math.pi + math.asin(0.5), math.pi + math.asin(0.5)),
+    "omega": (-10.0, 10.0),
+}
+
+
+def vector_field(t, y, p):
+    theta, omega = y
+    return jnp.stack([omega, -p["alpha"] * omega + p["T"] - p["K"] * jnp.sin(theta)])
+
+
+def driven_pendulum(
+    alpha: float = 0.1, T: float = 0.5, K: float = 1.0, *, settings=None
+) -> ODEModel:
+    """The damped pendulum with constant torque `T`; state `("theta", "omega")`.
+
+    Templates: "FP" (the fixed point) and "LC" (the rotation, bSTAB's "limit cycle").
+    """
+    args = {
+        "alpha": jnp.asarray(float(alpha)),
+        "T": jnp.asarray(float(T)),
+        "K": jnp.asarray(float(K)),
+    }
+    templates = (
+        AttractorTemplate("FP", lambda d: d["kind"] == "fixed_point", "fixed point"),
+        AttractorTemplate("LC", lambda d: d["kind"] == "rotation", "rotation (limit cycle)"),
+    )
+    return ODEModel(
+        vector_field,
+        ("theta", "omega"),
+        args=args,
+        angles=("theta",),
+        templates=templates,
+        settings=settings,
+        name="driven_pendulum",
+        labels={"theta": r"$\theta_0$", "omega": r"$\omega_0$"},
+    )

@@ -1,0 +1,211 @@
+"""Result datasets: probabilities with intervals, attractor attributes, provenance.
+
+Schema (xarray's split: coordinates are what was fixed, data variables what was
+measured, attrs are provenance for people):
+
+- dims `trial`, `attractor`, `state`;
+- coords: `trial`; one per state coordinate on `trial` (the initial conditions,
+  named as the state); `attractor` (names, then `unresolved`, `diverged`); `state`;
+- per trial: `label` (position along `attractor`), `status` (0 settled,
+  1 unresolved, 2 diverged), `blocks` (blocks integrated);
+- per attractor: `count`, `probability`, `stderr`, `ci_low`, `ci_high` (Wilson score
+  interval at `confidence`), `kind`, `period`, `winding_<angle>`, `representative`,
+  `orbit_min`, `orbit_max` (attractor, state);
+- attrs: model, parameters, ranges, n, seed, settings, versions.
+"""
+
+import json
+import math
+from importlib import metadata
+from statistics import NormalDist
+
+import numpy as np
+import xarray as xr
+
+from . import defaults
+from ._ensemble import Outcome
+from .model import ODEModel
+from .settings import Settings
+
+
+def wilson(count, n, confidence: float = defaults.CONFIDENCE):
+    """Wilson score interval (low, high) for `count` successes in `n` trials."""
+    count, n = np.asarray(count, float), np.asarray(n, float)
+    z = NormalDist().inv_cdf(0.5 + confidence / 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = count / n
+        denom = 1 + z**2 / n
+        centre = (p + z**2 / (2 * n)) / denom
+        half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / denom
+    # Exact ends: no successes -> low is 0, all successes -> high is 1.
+    low = np.where(count == 0, 0.0, np.clip(centre - half, 0, 1))
+    high = np.where(count == n, 1.0, np.clip(centre + half, 0, 1))
+    return low, high
+
+
+def probability_vars(counts, n, dims, confidence: float = defaults.CONFIDENCE) -> dict:
+    """`probability`, `stderr`, `ci_low`, `ci_high` for counts out of n (broadcast)."""
+    counts, n = np.asarray(counts, float), np.asarray(n, float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = counts / n
+        se = np.sqrt(p * (1 - p) / n)
+    lo, hi = wilson(counts, n, confidence)
+    return {
+        "probability": (dims, p, {"long_name": "probability"}),
+        "stderr": (dims, se, {"long_name": "binomial standard error"}),
+        "ci_low": (dims, lo, {"long_name": f"{confidence:.0%} Wilson interval, low"}),
+        "ci_high": (dims, hi, {"long_name": f"{confidence:.0%} Wilson interval, high"}),
+    }
+
+
+def versions() -> dict[str, str]:
+    out = {}
+    for pkg in ("basinjax", "jax", "jaxlib", "diffrax", "equinox", "xarray", "numpy"):
+        try:
+            out[f"version_{pkg}"] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[f"version_{pkg}"] = "unknown"
+    return out
+
+
+def provenance(model: ODEModel, s: Settings, extra: dict) -> dict:
+    attrs = {"model": model.name, "forced": int(model.period is not None)}
+    if model.period is not None:
+        attrs["period"] = float(model.period)
+    attrs["angles"] = json.dumps(list(model.angles))
+    attrs.update({f"param_{k}": v for k, v in model.params().items()})
+    attrs.update(extra)
+    attrs.update(s.as_attrs())
+    attrs.update(versions())
+    return attrs
+
+
+def attractor_vars(model: ODEModel, out: Outcome) -> dict:
+    kinds, periods = [], []
+    winding = {a: [] for a in model.angles}
+    for name, d in zip(out.names, out.descs, strict=True):
+        kinds.append(name if d is None else d["kind"])
+        periods.append(-1 if d is None else int(d["period"]))
+        for a in model.angles:
+            winding[a].append(math.nan if d is None else float(d["winding"][a]))
+    data = {
+        "kind": (
+            "attractor",
+            np.array(kinds, dtype=object),
+            {"long_name": "kind of attractor"},
+        ),
+        "period": (
+            "attractor",
+            np.array(periods),
+            {"long_name": "period in forcing periods (0: not applicable, -1: no attractor)"},
+        ),
+        "representative": (
+            ("attractor", "state"),
+            out.representative,
+            {"long_name": "state of one trial on the attractor when it was judged settled"},
+        ),
+    }
+    lo = np.array(
+        [[np.nan] * model.dim if d is None else list(d["lo"].values()) for d in out.descs]
+    )
+    hi = np.array(
+        [[np.nan] * model.dim if d is None else list(d["hi"].values()) for d in out.descs]
+    )
+    data["orbit_min"] = (
+        ("attractor", "state"),
+        lo,
+        {"long_name": "minimum over the orbit (0 for a rotating angle)"},
+    )
+    data["orbit_max"] = (
+        ("attractor", "state"),
+        hi,
+        {"long_name": "maximum over the orbit (0 for a rotating angle)"},
+    )
+    for a, w in winding.items():
+        data[f"winding_{a}"] = (
+            "attractor",
+            np.array(w),
+            {"long_name": f"turns of {a} per forcing period (autonomous: direction)"},
+        )
+    return data
+
+
+def build(
+    model: ODEModel,
+    s: Settings,
+    out: Outcome,
+    initial: np.ndarray,
+    attrs: dict,
+    trial_dims=("trial",),
+) -> xr.Dataset:
+    """The result Dataset of a run (see the module docstring for its schema)."""
+    n = out.label.shape[0]
+    counts = np.bincount(out.label, minlength=len(out.names))
+    coords = {
+        "trial": np.arange(n),
+        "attractor": np.array(out.names, dtype=object),
+        "state": np.array(model.names, dtype=object),
+    }
+    for i, name in enumerate(model.names):
+        coords[name] = ("trial", initial[:, i], {"long_name": model.label_of(name)})
+    ds = xr.Dataset(
+        {
+            "label": (
+                "trial",
+                out.label,
+                {"long_name": "attractor reached (position along `attractor`)"},
+            ),
+            "status": (
+                "trial",
+                out.status.astype(np.int8),
+                {"long_name": "0 settled, 1 unresolved, 2 diverged"},
+            ),
+            "blocks": (
+                "trial",
+                out.blocks,
+                {"long_name": "blocks integrated (periods or sample intervals)"},
+            ),
+            "count": ("attractor", counts, {"long_name": "trials"}),
+            **probability_vars(counts, n, "attractor"),
+            **attractor_vars(model, out),
+        },
+        coords=coords,
+        attrs=provenance(model, s, {"n": n, **attrs}),
+    )
+    return ds
+
+
+def table(ds: xr.Dataset) -> str:
+    """A plain-text probability table of a result."""
+    lines = [
+        f"{'attractor':>12} {'kind':>12} {'P':>5} {'count':>8} {'probability':>12}  95% interval"
+    ]
+    for a in ds.attractor.values:
+        r = ds.sel(attractor=a)
+        if int(r["count"]) == 0 and a in ("unresolved", "diverged"):
+            continue
+        lines.append(
+            f"{a:>12} {str(r.kind.values):>12} {int(r.period):>5} {int(r['count']):>8} "
+            f"{float(r.probability):>12.4f}  [{float(r.ci_low):.4f}, {float(r.ci_high):.4f}]"
+        )
+    total, p_total = int(ds["count"].sum()), float(ds.probability.sum())
+    lines.append(f"{'total':>12} {'':>12} {'':>5} {total:>8} {p_total:>12.4f}")
+    return "\n".join(lines)
+
+
+def save(ds: xr.Dataset, path) -> None:
+    """Write a result to netCDF (`.nc`) or zarr (`.zarr`)."""
+    path = str(path)
+    if path.endswith(".zarr"):
+        ds.to_zarr(path, mode="w")
+    else:
+        ds.to_netcdf(path)
+
+
+def open_result(path) -> xr.Dataset:
+    """Load a result saved with `save` (netCDF or zarr), fully into memory."""
+    path = str(path)
+    if path.endswith(".zarr"):
+        return xr.open_zarr(path).load()
+    with xr.open_dataset(path) as ds:
+        return ds.load()

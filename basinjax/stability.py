@@ -1,0 +1,78 @@
+"""`basin_stability`: the probability of reaching each attractor from random starts."""
+
+import json
+
+import numpy as np
+import xarray as xr
+
+from . import _ensemble, results, sampling
+from ._validate import check_positive_int, check_ranges, check_seed
+from .integrate import as_dtype
+from .model import ODEModel
+from .settings import Settings
+
+
+def resolve_settings(model: ODEModel, overrides: dict) -> Settings:
+    """Defaults, then the model's settings, then the call's keyword arguments."""
+    base = model.settings or Settings()
+    return base.replace(**overrides) if overrides else base
+
+
+def check_model(model) -> None:
+    if not isinstance(model, ODEModel):
+        raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
+
+
+def basin_stability(
+    model: ODEModel,
+    ranges: dict,
+    n: int,
+    *,
+    seed: int = 0,
+    progress: bool = True,
+    **settings,
+) -> xr.Dataset:
+    """Basin stability: draw `n` random initial conditions, integrate each to its
+    attractor, and report the probability of each attractor.
+
+    **Arguments:**
+
+    - `model`: an `ODEModel` (e.g. `basinjax.models.duffing_pendulum()`).
+    - `ranges`: `{name: (low, high)}` for every state coordinate; a single number holds
+        that coordinate fixed (a section through phase space).
+    - `n`: number of trials.
+    - `seed`: trial `i` draws from `fold_in(key(seed), i)`: the same seed gives the same
+        answer whatever the chunk size.
+    - `progress`: show a progress bar.
+    - `**settings`: any field of `basinjax.Settings` (e.g. `max_blocks=5000`,
+        `steps_per_period=128`, `dtype="float32"`), overriding model and defaults.
+
+    **Returns:** an `xarray.Dataset` with dims `trial` and `attractor` (schema in
+    `basinjax.results`); `res.probability.sel(attractor="I")` is the basin stability
+    of attractor I. Probabilities sum to 1 over `attractor`, which always ends with
+    `unresolved` and `diverged`.
+
+    **Raises:** `TypeError` / `ValueError` naming the argument, before any tracing.
+    """
+    check_model(model)
+    low, high = check_ranges(ranges, model.names)
+    n = check_positive_int(n, "n")
+    seed = check_seed(seed)
+    s = resolve_settings(model, settings)
+    dtype = as_dtype(s.dtype)
+    model.check_vector_field(dtype)
+    low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
+
+    def initial(index):
+        return np.asarray(sampling.draw(seed, index, low_j, high_j))
+
+    out = _ensemble.run(model, s, initial, n, progress=progress, description=model.name)
+    y0 = initial(np.arange(n))
+    attrs = {
+        "seed": seed,
+        "ranges": json.dumps(
+            {k: [float(lo), float(hi)] for k, lo, hi in zip(model.names, low, high, strict=True)}
+        ),
+        "method": "basin_stability",
+    }
+    return results.build(model, s, out, y0, attrs)

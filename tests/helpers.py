@@ -1,0 +1,26 @@
+"""Shared systems and statistical tolerances for the tests."""
+
+import math
+
+import jax.numpy as jnp
+
+import basinjax as bj
+
+Z99 = 2.5758293035489  # two-sided 99% normal quantile
+
+
+def binomial_halfwidth(p: float, n: int, z: float = Z99) -> float:
+    """Half-width of the z-interval of a proportion p estimated from n trials."""
+    return z * math.sqrt(p * (1 - p) / n)
+
+
+def difference_halfwidth(p1: float, p2: float, n: int, z: float = Z99) -> float:
+    """Half-width for p1 - p2 of two cells of one multinomial sample of size n."""
+    return z * math.sqrt(max(p1 + p2 - (p1 - p2) ** 2, 1e-12) / n)
+
+
+def harmonic_oscillator(omega: float = 1.0, period=None) -> bj.ODEModel:
+    def vf(t, y, args):
+        return jnp.stack([y[1], -(args["w"] ** 2) * y[0]])
+
+    return bj.ODEModel(vf, ("q", "p"), args={"w": jnp.asarray(omega)}, period=period)

@@ -1,0 +1,37 @@
+"""The numerical defaults are justified: tightening them 2x changes no probability by
+more than its binomial standard error at the n tested (same seed, same trials)."""
+
+import numpy as np
+import pytest
+
+import basinjax as bj
+from basinjax.models import duffing, pendulum
+
+N = 1500
+
+CASES = {
+    "duffing-case1": (
+        bj.models.duffing_pendulum(**duffing.CASES[1]),
+        duffing.PAPER_RANGES,
+    ),
+    "pendulum": (bj.models.driven_pendulum(), pendulum.PAPER_RANGES),
+}
+TIGHTER = {
+    "duffing-case1": [{"steps_per_period": 128}, {"settle_tol": 5e-6}],
+    "pendulum": [{"dt": 0.01}, {"settle_tol": 5e-5}],
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_tightening_step_and_tolerance_changes_no_probability_beyond_stderr(case):
+    model, ranges = CASES[case]
+    base = bj.basin_stability(model, ranges, N, seed=11, progress=False)
+    for change in TIGHTER[case]:
+        tight = bj.basin_stability(model, ranges, N, seed=11, progress=False, **change)
+        assert list(tight.attractor.values) == list(base.attractor.values), change
+        diff = np.abs(tight.probability.values - base.probability.values)
+        assert np.all(diff <= base.stderr.values + 1e-12), (
+            change,
+            diff,
+            base.stderr.values,
+        )

@@ -1,0 +1,127 @@
+"""The engine: RK4 accuracy, the diffrax reference path, failure labelling, lanes."""
+
+import math
+
+import diffrax
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import basinjax as bj
+from basinjax import integrate
+
+from .helpers import harmonic_oscillator
+
+
+def _one_block(model, settings, y0):
+    y, rec = jax.jit(lambda y: integrate.integrate_block(model, settings, 0, y))(jnp.asarray(y0))
+    return np.asarray(y), np.asarray(rec)
+
+
+def test_rk4_one_period_of_harmonic_oscillator_converges_at_order_four():
+    model = harmonic_oscillator(1.0, period=2 * math.pi)
+    errors = []
+    for spp in (16, 32, 64):
+        y, _ = _one_block(model, bj.Settings(steps_per_period=spp), [1.0, 0.0])
+        errors.append(np.abs(y - [1.0, 0.0]).max())  # exact solution returns after 2*pi
+    slopes = -np.diff(np.log2(errors))
+    assert np.all(np.abs(slopes - 4) < 0.3), slopes
+    assert errors[-1] < 1e-5
+
+
+def test_energy_conserved_to_solver_tolerance_and_extremes_recorded():
+    model = harmonic_oscillator(1.0, period=2 * math.pi)
+    y, rec = _one_block(model, bj.Settings(steps_per_period=64), [0.6, 0.8])
+    energy = 0.5 * (y**2).sum()
+    assert abs(energy - 0.5) < 1e-6  # RK4 energy drift ~ T h^4 / 72 over one period
+    lo, hi = rec[2:4], rec[4:6]  # record = end(2), lo(2), hi(2)
+    np.testing.assert_allclose(lo, [-1.0, -1.0], atol=2e-3)  # sampled every h=0.098
+    np.testing.assert_allclose(hi, [1.0, 1.0], atol=2e-3)
+
+
+def _reference_period(model, y0):
+    term = diffrax.ODETerm(model.vector_field)
+    ctrl = diffrax.PIDController(rtol=1e-13, atol=1e-13)
+    sol = diffrax.diffeqsolve(
+        term,
+        diffrax.Dopri8(),
+        0.0,
+        model.period,
+        1e-3,
+        jnp.asarray(y0),
+        args=model.args,
+        stepsize_controller=ctrl,
+        max_steps=100_000,
+    )
+    return np.asarray(sol.ys[-1])
+
+
+def _angle_error(y, ref):
+    d = np.abs(y - ref)
+    d[1] = abs((y[1] - ref[1] + np.pi) % (2 * np.pi) - np.pi)  # phi is an angle
+    return d.max()
+
+
+def test_fixed_step_paths_match_a_tight_reference_at_their_order():
+    model = bj.models.duffing_pendulum()
+    y0 = [0.3, 1.0, -0.5, 2.0]
+    ref = _reference_period(model, y0)
+    rk4 = [
+        _angle_error(_one_block(model, bj.Settings(steps_per_period=n), y0)[0], ref)
+        for n in (64, 128)
+    ]
+    tsit = _angle_error(
+        _one_block(model, bj.Settings(steps_per_period=64, solver=diffrax.Tsit5()), y0)[0],
+        ref,
+    )
+    # Measured: RK4 5.1e-5 (64 steps) and 3.5e-6 (128), Tsit5 7.5e-8 (64 steps).
+    assert rk4[0] < 1e-4 and rk4[1] < 1e-5
+    assert 12 < rk4[0] / rk4[1] < 20  # order 4: halving the step divides by ~16
+    assert tsit < 1e-6  # the diffrax solver really is the one stepping
+
+
+def _blowup_model():
+    return bj.ODEModel(lambda t, y, a: y**2, ("q",), name="blowup")
+
+
+def test_diverging_trials_are_labelled_not_dropped():
+    res = bj.basin_stability(_blowup_model(), {"q": (-1.0, 1.0)}, 64, progress=False, max_blocks=60)
+    assert res.sizes["trial"] == 64
+    assert float(res.probability.sum()) == 1.0
+    q0 = res.q.values
+    diverged = res.label.values == list(res.attractor.values).index("diverged")
+    # q' = q^2 blows up at t = 1/q0: every q0 > 1/60 diverges within 60 time units;
+    # q0 <= 0 decays towards the fixed point 0 (too slowly to settle: unresolved).
+    np.testing.assert_array_equal(diverged[q0 > 0.05], True)
+    np.testing.assert_array_equal(diverged[q0 <= 0], False)
+
+
+def test_nan_vector_field_is_diverged():
+    model = bj.ODEModel(lambda t, y, a: jnp.where(y[0] > 0, jnp.nan, -y), ("q",))
+    res = bj.basin_stability(model, {"q": (-1.0, 1.0)}, 32, progress=False, max_blocks=60)
+    is_div = res.label.values == list(res.attractor.values).index("diverged")
+    np.testing.assert_array_equal(is_div, res.q.values > 0)
+    assert int(res["count"].sum()) == 32
+
+
+def test_quasiperiodic_trials_are_unresolved():
+    def vf(t, y, a):  # undamped oscillator forced off resonance: quasi-periodic
+        return jnp.stack([y[1], -y[0] + jnp.cos(math.sqrt(2) * t)])
+
+    model = bj.ODEModel(vf, ("q", "p"), period=2 * math.pi / math.sqrt(2))
+    res = bj.basin_stability(
+        model, {"q": (-1, 1), "p": (-1, 1)}, 16, progress=False, max_blocks=100
+    )
+    assert float(res.probability.sel(attractor="unresolved")) == 1.0
+    np.testing.assert_array_equal(res.blocks.values, 100)
+
+
+def test_results_do_not_depend_on_lanes_or_chunk_size():
+    model = bj.models.driven_pendulum()
+    ranges = bj.models.pendulum.PAPER_RANGES
+    a = bj.basin_stability(model, ranges, 300, seed=5, progress=False)
+    b = bj.basin_stability(model, ranges, 300, seed=5, progress=False, lanes=16, chunk_size=64)
+    np.testing.assert_array_equal(a.label.values, b.label.values)
+    np.testing.assert_array_equal(a.blocks.values, b.blocks.values)
+    np.testing.assert_array_equal(a.theta.values, b.theta.values)
+    np.testing.assert_array_equal(a["count"].values, b["count"].values)

@@ -1,0 +1,95 @@
+"""Bad input gets a clear error naming the argument, before anything is traced."""
+
+import math
+
+import jax.numpy as jnp
+import pytest
+
+import basinjax as bj
+from basinjax.models.duffing import PAPER_RANGES
+
+MODEL = bj.models.duffing_pendulum()
+
+
+@pytest.mark.parametrize(
+    "ranges, error, match",
+    [
+        (
+            {k: v for k, v in PAPER_RANGES.items() if k != "phi"},
+            ValueError,
+            r"missing \['phi'\]",
+        ),
+        ({**PAPER_RANGES, "y": (0, 1)}, ValueError, r"unknown coordinate\(s\) \['y'\]"),
+        (
+            {**PAPER_RANGES, "x": (1.0, -1.0)},
+            ValueError,
+            r"`ranges\['x'\]` needs low < high",
+        ),
+        ({**PAPER_RANGES, "x": (1.0, 1.0)}, ValueError, r"low < high"),
+        ({**PAPER_RANGES, "x": (0.0, math.inf)}, ValueError, r"must be finite"),
+        ({**PAPER_RANGES, "x": math.nan}, ValueError, r"must be finite"),
+        (
+            {**PAPER_RANGES, "x": "wide"},
+            TypeError,
+            r"`ranges\['x'\]` must be \(low, high\)",
+        ),
+        ([(-1, 1)] * 4, TypeError, r"`ranges` must be a dict"),
+    ],
+)
+def test_bad_ranges_are_named(ranges, error, match):
+    with pytest.raises(error, match=match):
+        bj.basin_stability(MODEL, ranges, 10, progress=False)
+
+
+@pytest.mark.parametrize(
+    "n, error", [(0, ValueError), (-5, ValueError), (2.5, TypeError), (True, TypeError)]
+)
+def test_bad_n(n, error):
+    with pytest.raises(error, match="`n`"):
+        bj.basin_stability(MODEL, PAPER_RANGES, n, progress=False)
+
+
+def test_bad_seed_and_model():
+    with pytest.raises(ValueError, match="`seed`"):
+        bj.basin_stability(MODEL, PAPER_RANGES, 10, seed=-1, progress=False)
+    with pytest.raises(TypeError, match="`model` must be a basinjax.ODEModel"):
+        bj.basin_stability(lambda t, y, a: y, PAPER_RANGES, 10, progress=False)
+
+
+def test_unknown_or_bad_setting():
+    with pytest.raises(TypeError, match="unknown setting"):
+        bj.basin_stability(MODEL, PAPER_RANGES, 10, progress=False, steps=10)
+    with pytest.raises(ValueError, match="`window`"):
+        bj.basin_stability(MODEL, PAPER_RANGES, 10, progress=False, window=4)
+    with pytest.raises(ValueError, match="`settle_tol`"):
+        bj.Settings(settle_tol=-1.0)
+    with pytest.raises(ValueError, match="`dtype`"):
+        bj.Settings(dtype="float16")
+
+
+def test_vector_field_wrong_shape():
+    model = bj.ODEModel(lambda t, y, a: y[:1], ("q", "p"))
+    with pytest.raises(ValueError, match=r"must return an array of shape \(2,\)"):
+        bj.basin_stability(model, {"q": (-1, 1), "p": (-1, 1)}, 10, progress=False)
+
+
+def test_vector_field_wrong_dtype_and_failure():
+    model = bj.ODEModel(lambda t, y, a: y > 0, ("q", "p"))
+    with pytest.raises(TypeError, match="must return floats"):
+        bj.basin_stability(model, {"q": (-1, 1), "p": (-1, 1)}, 10, progress=False)
+    broken = bj.ODEModel(lambda t, y, a: y @ jnp.ones((3, 3)), ("q", "p"))
+    with pytest.raises(ValueError, match="`vector_field` of ODEModel failed"):
+        bj.basin_stability(broken, {"q": (-1, 1), "p": (-1, 1)}, 10, progress=False)
+
+
+def test_model_construction_errors():
+    with pytest.raises(ValueError, match="`angles`"):
+        bj.ODEModel(lambda t, y, a: y, ("q", "p"), angles=("r",))
+    with pytest.raises(ValueError, match="`names` must be unique"):
+        bj.ODEModel(lambda t, y, a: y, ("q", "q"))
+    with pytest.raises(ValueError, match="`period`"):
+        bj.ODEModel(lambda t, y, a: y, ("q", "p"), period=0.0)
+    with pytest.raises(TypeError, match="`vector_field` must be callable"):
+        bj.ODEModel(3, ("q", "p"))
+    with pytest.raises(ValueError, match="`omega`"):
+        bj.models.duffing_pendulum(omega=-1.0)
