@@ -53,6 +53,8 @@ def check_settings(s) -> None:
     ):
         check_positive_float(getattr(s, name), name)
     check_positive_float(s.divergence_bound, "divergence_bound")
+    if s.workers is not None:
+        check_positive_int(s.workers, "workers")
     if s.window < 2 * s.max_period:
         raise ValueError(
             f"`window` must hold two repeats of the longest period: need window >= "

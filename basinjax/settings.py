@@ -27,6 +27,7 @@ class Settings:
         period, grouping and rest.
     - `divergence_bound`: beyond it a trial is `diverged`.
     - `lanes`, `chunk_size`, `max_attractors`: batch shape and attractor table size.
+    - `workers`: concurrent lane pools; `None`: one per CPU core (CPU), one per device.
     - `solver`: `None` for basinjax's fixed-step RK4, or any explicit
         `diffrax.AbstractSolver`, stepped with the same fixed steps (the reference path).
     - `dtype`: `"float64"` (default) or `"float32"` where the user accepts it.
@@ -47,6 +48,7 @@ class Settings:
     lanes: int = defaults.LANES
     chunk_size: int = defaults.CHUNK_SIZE
     max_attractors: int = defaults.MAX_ATTRACTORS
+    workers: int | None = None
     solver: Any = None
     dtype: str = "float64"
 
@@ -69,5 +71,7 @@ class Settings:
             value = getattr(self, f.name)
             if f.name == "solver":
                 value = "RK4 (basinjax)" if value is None else type(value).__name__
+            elif value is None:
+                value = "auto"
             out[f"setting_{f.name}"] = value
         return out

@@ -1,0 +1,61 @@
+"""Result datasets: intervals, schema, provenance and a lossless netCDF round trip."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+import basinjax as bj
+from basinjax.models.pendulum import PAPER_RANGES
+from basinjax.results import wilson
+
+
+def test_wilson_interval_known_values():
+    lo, hi = wilson(5, 10)
+    np.testing.assert_allclose([lo, hi], [0.236593, 0.763407], atol=1e-6)  # textbook value
+    lo, hi = wilson(0, 10)
+    z2 = 1.959963984540054**2
+    assert lo == 0.0
+    np.testing.assert_allclose(hi, z2 / (10 + z2), rtol=1e-12)
+    lo, hi = wilson(10, 10)
+    assert hi == 1.0
+
+
+@pytest.fixture(scope="module")
+def result():
+    return bj.basin_stability(
+        bj.models.driven_pendulum(), PAPER_RANGES, 400, seed=7, progress=False
+    )
+
+
+def test_schema_and_selection(result):
+    assert set(result.dims) == {"trial", "attractor", "state"}
+    assert list(result.attractor.values[-2:]) == ["unresolved", "diverged"]
+    assert (
+        float(result.probability.sel(attractor="FP")) == result["count"].sel(attractor="FP") / 400
+    )
+    for name in ("theta", "omega"):
+        assert result[name].dims == ("trial",)
+    lo, hi = PAPER_RANGES["omega"]
+    assert result.omega.min() >= lo and result.omega.max() < hi
+    assert result.attrs["n"] == 400 and result.attrs["seed"] == 7
+    assert result.attrs["model"] == "driven_pendulum" and result.attrs["param_T"] == 0.5
+    assert "version_jax" in result.attrs and "setting_max_blocks" in result.attrs
+    p, lo, hi = (result[v].sel(attractor="FP") for v in ("probability", "ci_low", "ci_high"))
+    assert lo < p < hi
+
+
+def test_netcdf_round_trip_is_lossless(result, tmp_path):
+    path = tmp_path / "res.nc"
+    bj.save(result, path)
+    back = bj.open_result(path)
+    xr.testing.assert_identical(
+        back.drop_vars(["kind", "attractor", "state"]),
+        result.drop_vars(["kind", "attractor", "state"]),
+    )
+    assert list(back.attractor.values) == list(result.attractor.values)
+    assert list(back.kind.values) == list(result.kind.values)
+
+
+def test_table_lists_attractors(result):
+    text = bj.results.table(result)
+    assert "FP" in text and "R+" not in text and "LC" in text and "total" in text
