@@ -122,11 +122,16 @@ def _make_step(model: ODEModel, s: Settings):
 
 
 def integrate_block(model: ODEModel, s: Settings, k, y):
-    """Integrate one trial over block `k` from `y`; return (wrapped end state, record)."""
+    """Integrate one trial over block `k` from `y`; return (wrapped end state, record).
+
+    A forced model's vector field is periodic in t with its period, so every block
+    starts at t = 0: the time is then the same for all lanes, and under `vmap` the
+    forcing term is computed once per step for the whole batch instead of per lane.
+    """
     lay = Layout.of(model)
     duration, n = block_steps(model, s)
     h = duration / n
-    t0 = k * duration
+    t0 = 0.0 if lay.forced else k * duration
     step = _make_step(model, s)
     state = None
     if s.solver is not None:
@@ -197,7 +202,12 @@ def run_queue(
         final=jnp.full((slots, lay.dim), jnp.nan, dtype),
         count=jnp.zeros((), jnp.int32),
     )
-    block = jax.vmap(lambda k, y: integrate_block(model, s, k, y))
+    # For forced models the block's start time is 0 whatever k (see integrate_block):
+    # leaving k unbatched keeps the time, and so the forcing, shared by all lanes.
+    if lay.forced:
+        block = jax.vmap(lambda k, y: integrate_block(model, s, 0, y), in_axes=(None, 0))
+    else:
+        block = jax.vmap(lambda k, y: integrate_block(model, s, k, y))
     judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
 
     def refill(pool, qpos):
