@@ -22,6 +22,11 @@ _enable_cache()
 from . import defaults as defaults  # noqa: E402
 from . import models as models  # noqa: E402
 from . import results as results  # noqa: E402
+from . import plot as plot  # noqa: E402
+from .basins import basins_grid as basins_grid  # noqa: E402
+from .basins import classify as classify  # noqa: E402
+from .conditional import density_2d as density_2d  # noqa: E402
+from .conditional import histogram_1d as histogram_1d  # noqa: E402
 from .model import AttractorTemplate as AttractorTemplate  # noqa: E402
 from .model import ODEModel as ODEModel  # noqa: E402
 from .results import open_result as open_result  # noqa: E402
@@ -36,6 +41,11 @@ __all__ = [
     "ODEModel",
     "Settings",
     "basin_stability",
+    "basins_grid",
+    "classify",
+    "density_2d",
+    "histogram_1d",
+    "plot",
     "defaults",
     "models",
     "open_result",

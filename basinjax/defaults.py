@@ -103,3 +103,15 @@ CONFIDENCE = 0.95
 DEFAULT_N = 2000
 """Trials for `basinjax run` when `-n` is not given: ~1 standard error of 1.1
 percentage points, and a run of about a minute on two CPU cores."""
+
+# --- conditional probabilities and plots -------------------------------------------------
+
+HISTOGRAM_BINS = 42
+"""Bins of a 1-D histogram: the paper's 42 equal steps (Section 3.1.1)."""
+
+DENSITY_BINS = 30
+"""Bins per axis of a 2-D density plot: 900 cells, ~30 trials a cell at n = 25,000."""
+
+MIN_CELL_TRIALS = 10
+"""Density-plot cells with fewer trials are masked (shown blank): below ~10 a cell's
+probability has a standard error above 0.15 and only adds noise to the picture."""

@@ -1,0 +1,147 @@
+"""Classical basins of attraction: labels over a regular grid of initial conditions.
+
+The grid runs through the same engine and identification as `basin_stability`, so a
+grid point and a random trial at the same initial condition get the same label
+(Fig. 3c-d and the 3-D projections of Fig. 2 in Brzeski et al. 2018).
+"""
+
+import json
+import numbers
+
+import numpy as np
+import xarray as xr
+
+from . import _ensemble
+from ._validate import check_positive_int
+from .integrate import as_dtype
+from .model import ODEModel
+from .stability import check_model, resolve_settings
+
+
+def _check_grid(model: ODEModel, grid, fixed):
+    if not isinstance(grid, dict) or not 1 <= len(grid) <= 3:
+        raise ValueError(
+            f"`grid` must be a dict of 1 to 3 coordinates name -> (low, high, points); got {grid!r}."
+        )
+    fixed = dict(fixed or {})
+    axes = {}
+    for name, spec in grid.items():
+        if name not in model.names:
+            raise ValueError(f"`grid` coordinate {name!r} is not in the state {model.names}.")
+        try:
+            lo, hi, points = spec
+        except (TypeError, ValueError):
+            raise TypeError(
+                f"`grid[{name!r}]` must be (low, high, points); got {spec!r}."
+            ) from None
+        points = check_positive_int(points, f"grid[{name!r}] points", minimum=2)
+        if not (np.isfinite([lo, hi]).all() and lo < hi):
+            raise ValueError(f"`grid[{name!r}]` needs finite low < high; got ({lo}, {hi}).")
+        axes[name] = np.linspace(float(lo), float(hi), points)
+    both = set(grid) & set(fixed)
+    if both:
+        raise ValueError(f"{sorted(both)} are in both `grid` and `fixed`.")
+    missing = [n for n in model.names if n not in grid and n not in fixed]
+    if missing:
+        raise ValueError(f"`fixed` must give a value for {missing} (not on the grid).")
+    unknown = [n for n in fixed if n not in model.names]
+    if unknown:
+        raise ValueError(
+            f"`fixed` has unknown coordinate(s) {unknown}; the state is {model.names}."
+        )
+    for n, v in fixed.items():
+        if not isinstance(v, numbers.Real) or not np.isfinite(v):
+            raise ValueError(f"`fixed[{n!r}]` must be a finite number; got {v!r}.")
+    return axes, {k: float(v) for k, v in fixed.items()}
+
+
+def _flag_attrs(model: ODEModel, names: list[str]) -> dict:
+    return {
+        "flag_values": np.arange(len(names)),
+        "flag_meanings": " ".join(names),
+        "model": model.name,
+        **{f"param_{k}": v for k, v in model.params().items()},
+    }
+
+
+def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> xr.DataArray:
+    """The attractor reached from each of the given initial conditions.
+
+    **Arguments:**
+
+    - `model`: an `ODEModel`.
+    - `initial`: an array of shape (point, state), ordered as `model.names`.
+    - `**settings`: as for `basin_stability`.
+
+    **Returns:** an int `DataArray` over `point` (the initial conditions as coordinates
+    named after the state), with the CF category attrs `flag_values`/`flag_meanings`.
+    """
+    check_model(model)
+    y0 = np.asarray(initial, dtype=float)
+    if y0.ndim != 2 or y0.shape[1] != model.dim or y0.shape[0] == 0:
+        raise ValueError(
+            f"`initial` must have shape (points, {model.dim}) ordered as {model.names}; "
+            f"got {y0.shape}."
+        )
+    if not np.isfinite(y0).all():
+        raise ValueError("`initial` must be finite.")
+    s = resolve_settings(model, settings)
+    dtype = as_dtype(s.dtype)
+    model.check_vector_field(dtype)
+    out = _ensemble.run(
+        model, s, lambda idx: y0[idx], len(y0), progress=progress, description="points"
+    )
+    coords = {
+        n: ("point", y0[:, i], {"long_name": model.label_of(n)}) for i, n in enumerate(model.names)
+    }
+    return xr.DataArray(
+        out.label, dims=("point",), coords=coords, name="label", attrs=_flag_attrs(model, out.names)
+    )
+
+
+def basins_grid(
+    model: ODEModel, grid: dict, fixed: dict | None = None, *, progress: bool = True, **settings
+) -> xr.DataArray:
+    """Label every point of a 1-3 dimensional grid of initial conditions.
+
+    **Arguments:**
+
+    - `model`: an `ODEModel`.
+    - `grid`: `{name: (low, high, points)}` for 1 to 3 coordinates, e.g.
+        `{"phi": (-pi, pi, 200), "phidot": (-4, 4, 200)}`.
+    - `fixed`: values of the other coordinates, e.g. `{"x": -0.18, "xdot": 1.70}`.
+    - `**settings`: as for `basin_stability`.
+
+    **Returns:** an int `DataArray` named `label` with one dim per grid coordinate.
+    Its codes follow the CF convention for categories: `attrs["flag_values"]` and
+    `attrs["flag_meanings"]` (the attractor names, space separated); names match
+    `basin_stability`'s where the model's templates name the attractors.
+    """
+    check_model(model)
+    axes, fixed = _check_grid(model, grid, fixed)
+    mesh = dict(zip(axes, np.meshgrid(*axes.values(), indexing="ij"), strict=True))
+    shape = next(iter(mesh.values())).shape
+    y0 = np.stack(
+        [
+            mesh[n].ravel() if n in mesh else np.full(mesh[next(iter(mesh))].size, fixed[n])
+            for n in model.names
+        ],
+        axis=1,
+    )
+    points = classify(model, y0, progress=progress, **settings)
+    da = xr.DataArray(
+        points.values.reshape(shape),
+        dims=tuple(axes),
+        coords={
+            name: (name, values, {"long_name": model.label_of(name)})
+            for name, values in axes.items()
+        },
+        name="label",
+        attrs={**points.attrs, "fixed": json.dumps(fixed)},
+    )
+    return da
+
+
+def attractor_names(da: xr.DataArray) -> list[str]:
+    """The attractor names of a labelled grid, indexed by label code."""
+    return da.attrs["flag_meanings"].split()

@@ -1,0 +1,198 @@
+"""Figures with matplotlib (imported lazily): histograms, density plots, basin images.
+
+Every function takes `ax=` (or makes a figure) and returns the Axes; axis labels come
+from the coordinates' `long_name` (LaTeX where the model gives it). Colours: one per
+attractor from matplotlib's `tab10`, grey for `unresolved`, black for `diverged`;
+density plots use the perceptual `viridis` with masked (blank) sparse cells.
+"""
+
+import numpy as np
+import xarray as xr
+
+from . import defaults
+from .basins import attractor_names
+
+FAILURES = ("unresolved", "diverged")
+
+
+def _plt():
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def colours(names) -> dict:
+    """A fixed colour per attractor name (stable across figures of one result)."""
+    import matplotlib as mpl
+
+    cycle = mpl.colormaps["tab10"].colors
+    out, i = {}, 0
+    for name in names:
+        if name == "unresolved":
+            out[name] = (0.6, 0.6, 0.6)
+        elif name == "diverged":
+            out[name] = (0.0, 0.0, 0.0)
+        else:
+            out[name] = cycle[i % len(cycle)]
+            i += 1
+    return out
+
+
+def _label(coord: xr.DataArray) -> str:
+    return coord.attrs.get("long_name", coord.name)
+
+
+def _present(ds: xr.Dataset, attractors) -> list[str]:
+    if attractors is not None:
+        return [attractors] if isinstance(attractors, str) else list(attractors)
+    keep = (ds["count"].sum([d for d in ds["count"].dims if d != "attractor"]) > 0).values
+    return [a for a, k in zip(ds.attractor.values, keep, strict=True) if k]
+
+
+def histogram(hist: xr.Dataset, attractors=None, *, ax=None, reference: bool = True):
+    """Probability of each attractor against one initial coordinate (Fig. 2, 4).
+
+    Dots with 95% Wilson error bars per bin; the overall probability as a dashed line.
+    """
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(4.5, 3.2), layout="constrained").add_subplot()
+    dim = next(d for d in hist.probability.dims if d != "attractor")
+    x = hist[dim]
+    col = colours(hist.attractor.values)
+    for a in _present(hist, attractors):
+        h = hist.sel(attractor=a)
+        p = h.probability.values
+        err = np.vstack([p - h.ci_low.values, h.ci_high.values - p])
+        ax.errorbar(x, p, yerr=err, fmt="o", ms=3, lw=0.8, color=col[a], label=f"{a}")
+        if reference:
+            ax.axhline(float(h.overall), color=col[a], ls="--", lw=0.8)
+    ax.set_xlabel(_label(x))
+    ax.set_ylabel("probability")
+    ax.set_xlim(
+        float(hist[dim.replace("_bin", "_low")][0]), float(hist[dim.replace("_bin", "_high")][-1])
+    )
+    ax.legend(title="solution", fontsize="small", frameon=False)
+    return ax
+
+
+def histograms(res: xr.Dataset, coords=None, attractors=None, bins: int = defaults.HISTOGRAM_BINS):
+    """One histogram panel per initial coordinate (the layout of Fig. 2 and Fig. 4)."""
+    from .conditional import _range_of, histogram_1d
+
+    plt = _plt()
+    if coords is None:  # every coordinate that was sampled, not held fixed
+        coords = [c for c in res.state.values if np.subtract(*_range_of(res, c)) != 0]
+    fig, axes = plt.subplots(
+        1, len(coords), figsize=(3.6 * len(coords), 3.2), layout="constrained", squeeze=False
+    )
+    for c, ax in zip(coords, axes[0], strict=True):
+        histogram(histogram_1d(res, c, bins), attractors, ax=ax)
+    return fig
+
+
+def density(
+    dens: xr.Dataset,
+    attractor: str,
+    *,
+    ax=None,
+    min_trials: int = defaults.MIN_CELL_TRIALS,
+    vmin: float | None = 0.0,
+    vmax: float | None = 1.0,
+    cmap: str = "viridis",
+    colorbar: bool = True,
+):
+    """Probability of one attractor over two initial coordinates (Fig. 3, 5, 7, 8).
+
+    Cells with fewer than `min_trials` trials are masked and shown blank.
+    """
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(4.4, 3.6), layout="constrained").add_subplot()
+    da, db = (d for d in dens.probability.dims if d != "attractor")
+    a, b = da.replace("_bin", ""), db.replace("_bin", "")
+    p = dens.probability.sel(attractor=attractor).where(dens.trials >= min_trials)
+    edges_a = np.append(dens[f"{a}_low"].values, dens[f"{a}_high"].values[-1])
+    edges_b = np.append(dens[f"{b}_low"].values, dens[f"{b}_high"].values[-1])
+    mesh = ax.pcolormesh(
+        edges_a,
+        edges_b,
+        np.ma.masked_invalid(p.transpose(db, da).values),
+        cmap=cmap,
+        vmin=vmin,
+        vmax=vmax,
+        shading="flat",
+    )
+    ax.set_xlabel(_label(dens[da]))
+    ax.set_ylabel(_label(dens[db]))
+    ax.set_title(f"solution {attractor}", fontsize="medium")
+    if colorbar:
+        ax.figure.colorbar(mesh, ax=ax, label=f"P({attractor})")
+    return ax
+
+
+def _grid_colours(da: xr.DataArray):
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    names = attractor_names(da)
+    col = colours(names)
+    cmap = ListedColormap([col[n] for n in names])
+    norm = BoundaryNorm(np.arange(len(names) + 1) - 0.5, len(names))
+    return names, col, cmap, norm
+
+
+def _legend(ax, names, col, present):
+    from matplotlib.patches import Patch
+
+    handles = [Patch(color=col[n], label=n) for i, n in enumerate(names) if i in present]
+    ax.legend(
+        handles=handles,
+        title="solution",
+        fontsize="small",
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        frameon=False,
+    )
+
+
+def basins(da: xr.DataArray, *, ax=None):
+    """A 2-D section of the basins: one discrete colour per attractor, with a legend."""
+    if da.ndim != 2:
+        raise ValueError(f"`da` must be a 2-D grid; it has dims {da.dims} (use basins_3d).")
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(5.0, 3.8), layout="constrained").add_subplot()
+    names, col, cmap, norm = _grid_colours(da)
+    a, b = da.dims
+    ax.pcolormesh(
+        da[a].values,
+        da[b].values,
+        da.transpose(b, a).values,
+        cmap=cmap,
+        norm=norm,
+        shading="nearest",
+    )
+    ax.set_xlabel(_label(da[a]))
+    ax.set_ylabel(_label(da[b]))
+    _legend(ax, names, col, set(np.unique(da.values)))
+    return ax
+
+
+def basins_3d(da: xr.DataArray, *, ax=None, max_points: int = 40_000, hide=FAILURES):
+    """A 3-D view of a basin grid: one coloured point per grid point (subsampled)."""
+    if da.ndim != 3:
+        raise ValueError(f"`da` must be a 3-D grid; it has dims {da.dims}.")
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(5.6, 4.6), layout="constrained").add_subplot(projection="3d")
+    names, col, _, _ = _grid_colours(da)
+    grids = np.meshgrid(*(da[d].values for d in da.dims), indexing="ij")
+    labels = da.values.ravel()
+    step = max(1, labels.size // max_points)
+    pts = [g.ravel()[::step] for g in grids]
+    lab = labels[::step]
+    for i, name in enumerate(names):
+        m = lab == i
+        if name in hide or not m.any():
+            continue
+        ax.scatter(*(p[m] for p in pts), s=2, color=col[name], label=name, depthshade=False)
+    for setter, d in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), da.dims, strict=True):
+        setter(_label(da[d]))
+    ax.legend(title="solution", fontsize="small", markerscale=4, frameon=False)
+    return ax

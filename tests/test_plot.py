@@ -1,0 +1,77 @@
+"""Every figure renders headless (Agg) to PNG and PDF, with the right content."""
+
+import math
+
+import matplotlib
+import numpy as np
+import pytest
+
+import basinjax as bj
+from basinjax.models.duffing import PAPER_RANGES
+
+matplotlib.use("Agg")
+
+
+@pytest.fixture(scope="module")
+def res():
+    return bj.basin_stability(
+        bj.models.duffing_pendulum(), PAPER_RANGES, 600, seed=3, progress=False
+    )
+
+
+def _save(fig, tmp_path, name):
+    for ext in ("png", "pdf"):
+        path = tmp_path / f"{name}.{ext}"
+        fig.savefig(path)
+        assert path.stat().st_size > 1000
+
+
+def test_histogram_has_error_bars_and_reference_line(res, tmp_path):
+    ax = bj.plot.histogram(bj.histogram_1d(res, "phi"), "I")
+    assert ax.get_xlabel() == r"$\varphi_0$" and ax.get_ylabel() == "probability"
+    (line,) = [ln for ln in ax.get_lines() if ln.get_linestyle() == "--"]
+    np.testing.assert_allclose(line.get_ydata()[0], float(res.probability.sel(attractor="I")))
+    assert len(ax.containers) == 1  # one errorbar series
+    _save(ax.figure, tmp_path, "hist")
+
+
+def test_histograms_figure_has_one_panel_per_coordinate(res, tmp_path):
+    fig = bj.plot.histograms(res, attractors=["I", "II"])
+    assert len(fig.axes) == 4
+    _save(fig, tmp_path, "hists")
+
+
+def test_density_masks_sparse_cells(res, tmp_path):
+    d = bj.density_2d(res, ("phi", "phidot"), bins=20)
+    ax = bj.plot.density(d, "I", min_trials=3)
+    mesh = ax.collections[0]
+    masked = np.ma.getmaskarray(mesh.get_array()).sum()
+    assert masked == int((d.trials < 3).sum()) > 0
+    assert ax.get_title() == "solution I" and len(ax.figure.axes) == 2  # plus colorbar
+    _save(ax.figure, tmp_path, "density")
+
+
+def test_basin_images_2d_and_3d(tmp_path):
+    model = bj.models.duffing_pendulum()
+    g2 = bj.basins_grid(
+        model,
+        {"phi": (-math.pi, math.pi, 12), "phidot": (-4, 4, 10)},
+        {"x": -0.18, "xdot": 1.7},
+        progress=False,
+    )
+    ax = bj.plot.basins(g2)
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    present = {bj.basins.attractor_names(g2)[k] for k in np.unique(g2.values)}
+    assert set(labels) == present
+    _save(ax.figure, tmp_path, "basins")
+    g3 = bj.basins_grid(
+        model,
+        {"phi": (-math.pi, math.pi, 5), "phidot": (-4, 4, 5), "xdot": (-2, 2, 4)},
+        {"x": 0.0},
+        progress=False,
+    )
+    ax3 = bj.plot.basins_3d(g3)
+    assert ax3.name == "3d"
+    _save(ax3.figure, tmp_path, "basins3d")
+    with pytest.raises(ValueError, match="2-D"):
+        bj.plot.basins(g3)
