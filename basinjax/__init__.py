@@ -21,8 +21,8 @@ _enable_cache()
 
 from . import defaults as defaults  # noqa: E402
 from . import models as models  # noqa: E402
-from . import results as results  # noqa: E402
 from . import plot as plot  # noqa: E402
+from . import results as results  # noqa: E402
 from .basins import basins_grid as basins_grid  # noqa: E402
 from .basins import classify as classify  # noqa: E402
 from .conditional import density_2d as density_2d  # noqa: E402

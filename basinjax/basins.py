@@ -21,7 +21,8 @@ from .stability import check_model, resolve_settings
 def _check_grid(model: ODEModel, grid, fixed):
     if not isinstance(grid, dict) or not 1 <= len(grid) <= 3:
         raise ValueError(
-            f"`grid` must be a dict of 1 to 3 coordinates name -> (low, high, points); got {grid!r}."
+            "`grid` must be a dict of 1 to 3 coordinates name -> (low, high, points); "
+            f"got {grid!r}."
         )
     fixed = dict(fixed or {})
     axes = {}

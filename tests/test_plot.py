@@ -2,14 +2,14 @@
 
 import math
 
-import matplotlib
+import matplotlib as mpl
 import numpy as np
 import pytest
 
 import basinjax as bj
 from basinjax.models.duffing import PAPER_RANGES
 
-matplotlib.use("Agg")
+mpl.use("Agg")
 
 
 @pytest.fixture(scope="module")
