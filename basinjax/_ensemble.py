@@ -60,7 +60,13 @@ def shapes(s: Settings, n: int, workers: int) -> tuple[int, int]:
 
 
 class _Collector:
-    """Groups finished trials into attractors, in a fixed order, and keeps per-trial data."""
+    """Groups finished trials into attractors and keeps the per-trial data.
+
+    Labels come from matching against the online table. Each attractor's description
+    and representative state come from its lowest-index trial, whatever the order in
+    which trials finished, so that a resumed or re-chunked run describes it exactly
+    as an uninterrupted one does.
+    """
 
     def __init__(self, model, s, n, dtype):
         n_feat, n_disc = identify.feature_sizes(integrate.Layout.of(model))
@@ -74,22 +80,36 @@ class _Collector:
         self.label = np.full(n, -1, np.int64)
         self.status = np.full(n, integrate.UNRESOLVED, np.int64)
         self.blocks = np.zeros(n, np.int64)
-        self.rep_state: dict[int, np.ndarray] = {}
+        self.done = np.zeros(n, bool)
+        self.rep: dict[int, tuple] = {}  # label -> (trial, features, disc, final state)
 
     def __call__(self, out) -> int:
+        """Take a batch of finished trials (a `Finished`, or the same as numpy)."""
         c = int(out.count)
-        valid = (out.status == integrate.SETTLED) & (jnp.arange(out.idx.shape[0]) < c)
+        if c == 0:
+            return 0
         cpu = jax.devices("cpu")[0]
-        args = jax.device_put((out.features, out.disc, valid, *self.table, self.tol), cpu)
+        idx = np.asarray(out.idx)[:c]
+        status = np.asarray(out.status)[:c]
+        feats, disc = np.asarray(out.features)[:c], np.asarray(out.disc)[:c]
+        valid = status == integrate.SETTLED
+        args = jax.device_put((feats, disc, valid, *self.table, self.tol), cpu)
         lab, *self.table = identify.group(*args)
-        idx, lab = np.asarray(out.idx[:c]), np.asarray(lab[:c])
-        self.label[idx] = lab
-        self.status[idx] = np.asarray(out.status[:c])
-        self.blocks[idx] = np.asarray(out.blocks[:c])
-        final = np.asarray(out.final[:c])
+        lab = np.asarray(lab)
+        self.label[idx], self.status[idx] = lab, status
+        self.blocks[idx] = np.asarray(out.blocks)[:c]
+        self.done[idx] = True
+        final = np.asarray(out.final)[:c]
         for k in np.unique(lab[lab >= 0]):
-            self.rep_state.setdefault(int(k), final[np.argmax(lab == k)])
+            members = np.flatnonzero(lab == k)
+            j = members[np.argmin(idx[members])]
+            if int(k) not in self.rep or idx[j] < self.rep[int(k)][0]:
+                self.rep[int(k)] = (int(idx[j]), feats[j], disc[j], final[j])
         return c
+
+
+def _queues(pending: np.ndarray, size: int) -> list[np.ndarray]:
+    return [pending[i : i + size] for i in range(0, len(pending), size)]
 
 
 def run(
@@ -100,50 +120,62 @@ def run(
     *,
     progress: bool = True,
     description: str = "trials",
+    store=None,
 ) -> Outcome:
     """Integrate trials 0..n-1 (initial conditions from `initial(indices)`).
 
     Queues of trials go round-robin to the workers, each with its own lane pool; the
-    finished trials are grouped in queue order, so the result does not depend on
-    which worker finished first.
+    finished trials are grouped in queue order. With a `store` (a `store.Store`),
+    trials it already holds are read back instead of integrated, and every batch of
+    finished trials is written to it before it is counted.
     """
     dtype = integrate.as_dtype(s.dtype)
     devices = worker_devices(s)
     lanes, Q = shapes(s, n, len(devices))
     s_run = s.replace(lanes=lanes)
-    pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
     collect = _Collector(model, s, n, dtype)
+    if store is not None:
+        for part in store.parts():
+            collect(part)
+    pending = np.flatnonzero(~collect.done)
+    pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
 
-    def work(w, start):
-        idx = np.arange(start, start + Q)
-        n_queue = max(0, min(Q, n - start))
-        y0 = initial(np.clip(idx, 0, n - 1)).astype(dtype)
+    def work(w, idx):
+        n_queue = len(idx)
+        full = np.zeros(Q, np.int64)
+        full[:n_queue] = idx
+        y0 = initial(full).astype(dtype)
         args = jax.device_put(
-            (idx.astype(np.int32), y0, np.int32(n_queue), np.bool_(n_queue == 0)), devices[w]
+            (full.astype(np.int32), y0, np.int32(n_queue), np.bool_(n_queue == 0)), devices[w]
         )
         pools[w], out = integrate.run_queue(model, s_run, pools[w], *args)
-        return jax.block_until_ready(out)
+        return jax.device_get(out)
 
-    starts = list(range(0, n, Q))
+    def take(out) -> int:
+        if store is not None:  # on disk before it counts: a crash loses no counted trial
+            store.write(out)
+        return collect(out)
+
+    queues = _queues(pending, Q)
     W = len(devices)
     with (
         tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar,
         ThreadPoolExecutor(W) as ex,
     ):
-        for r in range(0, len(starts), W):
-            futures = [ex.submit(work, w, st) for w, st in enumerate(starts[r : r + W])]
+        bar.update(int(collect.done.sum()))
+        for r in range(0, len(queues), W):
+            futures = [ex.submit(work, w, q) for w, q in enumerate(queues[r : r + W])]
             for f in futures:
-                bar.update(collect(f.result()))
-        # Flush: an empty queue (start past n) runs each pool until all lanes idle.
-        for f in [ex.submit(work, w, n) for w in range(W)]:
-            bar.update(collect(f.result()))
+                bar.update(take(f.result()))
+        if len(pending):  # flush: an empty queue runs each pool until all lanes idle
+            for f in [ex.submit(work, w, np.zeros(0, np.int64)) for w in range(W)]:
+                bar.update(take(f.result()))
     return _finish(model, s, collect)
 
 
 def _finish(model, s, c: _Collector) -> Outcome:
-    label, status, blocks, rep_state = c.label, c.status, c.blocks, c.rep_state
-    tf, td, n_used = (np.asarray(a) for a in c.table)
-    n_used = int(n_used)
+    label, status = c.label, c.status
+    n_used = int(np.asarray(c.table[2]))
     overflow = (status == integrate.SETTLED) & (label < 0)
     if overflow.any():
         warnings.warn(
@@ -152,7 +184,7 @@ def _finish(model, s, c: _Collector) -> Outcome:
             stacklevel=3,
         )
         status = np.where(overflow, integrate.UNRESOLVED, status)
-    descs = [attractors.describe(model, s, tf[k], td[k]) for k in range(n_used)]
+    descs = [attractors.describe(model, s, c.rep[k][1], c.rep[k][2]) for k in range(n_used)]
     names, index = attractors.name_table(model, descs)
     n_att = len(names)
     all_names = names + [attractors.UNRESOLVED, attractors.DIVERGED]
@@ -163,9 +195,11 @@ def _finish(model, s, c: _Collector) -> Outcome:
     out_label = np.where(status == integrate.DIVERGED, n_att + 1, out_label)
     merged_descs: list[dict | None] = [None] * len(all_names)
     rep = np.full((len(all_names), model.dim), np.nan)
-    for k in range(n_used):  # the first table entry of a name describes it
+    # Entries merged under one name (by a template) are described by the entry whose
+    # representative trial has the lowest index.
+    for k in sorted(range(n_used), key=lambda k: c.rep[k][0]):
         j = int(index[k])
         if merged_descs[j] is None:
             merged_descs[j] = descs[k]
-            rep[j] = rep_state.get(k, np.nan)
-    return Outcome(out_label, status, blocks, all_names, merged_descs, rep)
+            rep[j] = c.rep[k][3]
+    return Outcome(out_label, status, c.blocks, all_names, merged_descs, rep)

@@ -2,6 +2,8 @@
 
 `basinjax run` (no arguments) runs Case 1 of Brzeski et al. (2018) at a modest n,
 prints the probability table with 95% intervals and writes a netCDF file.
+`basinjax plot RESULT.nc` draws its histograms and density plots; `basinjax basins`
+computes and draws a grid section of the basins.
 """
 
 import argparse
@@ -54,7 +56,49 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="output file (.nc or .zarr; default case<CASE>.nc)",
     )
+    run.add_argument(
+        "--store",
+        default=None,
+        metavar="DIR",
+        help="write finished trials to DIR as they complete; rerun the same command to resume",
+    )
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+    plot = sub.add_parser(
+        "plot",
+        help="draw the histograms and density plots of a saved result",
+        description="Draw 1-D histograms (all coordinates) and 2-D density plots of a result "
+        "saved by `basinjax run` or `basinjax.save` into image files.",
+    )
+    plot.add_argument("result", help="a result file (.nc or .zarr)")
+    plot.add_argument("-o", "--outdir", default=".", help="directory for the images (default .)")
+    plot.add_argument(
+        "--pair",
+        action="append",
+        default=None,
+        metavar="A,B",
+        help="a coordinate pair for a density plot (repeatable); default: each position "
+        "with its velocity (x,xdot), else consecutive pairs",
+    )
+    plot.add_argument(
+        "--bins", type=int, default=defaults.DENSITY_BINS, help="density bins per axis"
+    )
+    plot.add_argument("--format", default="png", choices=["png", "pdf", "svg"])
+
+    basins = sub.add_parser(
+        "basins",
+        help="compute and draw a grid section of the basins of a built-in case",
+        description="Classical basins of attraction on a 2-D grid, e.g. `basinjax basins "
+        "--grid phi=-3.1416:3.1416:200 --grid phidot=-4:4:200 --fixed x=-0.18 --fixed xdot=1.70`.",
+    )
+    basins.add_argument("--case", choices=sorted(CASES), default="1")
+    basins.add_argument("--grid", action="append", required=True, metavar="NAME=LOW:HIGH:POINTS")
+    basins.add_argument("--fixed", action="append", default=[], metavar="NAME=VALUE")
+    basins.add_argument(
+        "-o", "--output", default="basins.png", help="image file (default basins.png)"
+    )
+    basins.add_argument("--save", default=None, help="also save the labels (.nc)")
+    basins.add_argument("--no-progress", action="store_true")
     return p
 
 
@@ -65,7 +109,7 @@ def _run(args) -> int:
     print(f"basinjax run: {CASES[args.case]}; n={args.n}, seed={args.seed}", flush=True)
     start = time.perf_counter()
     res = basinjax.basin_stability(
-        model, ranges, args.n, seed=args.seed, progress=not args.no_progress
+        model, ranges, args.n, seed=args.seed, progress=not args.no_progress, store=args.store
     )
     elapsed = time.perf_counter() - start
     print(basinjax.results.table(res))
@@ -75,11 +119,101 @@ def _run(args) -> int:
     return 0
 
 
+def _default_pairs(names: list[str]) -> list[tuple[str, str]]:
+    half = len(names) // 2
+    if len(names) % 2 == 0 and half:
+        return [(names[i], names[i + half]) for i in range(half)]
+    return [(names[i], names[i + 1]) for i in range(0, len(names) - 1, 2)]
+
+
+def _plot(args) -> int:
+    from pathlib import Path
+
+    import matplotlib as mpl
+
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    import basinjax
+
+    res = basinjax.open_result(args.result)
+    out = Path(args.outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    found = [a for a, c in zip(res.attractor.values, res["count"].values, strict=True) if c > 0]
+    sampled = [c for c in res.state.values if float(res[c].max()) > float(res[c].min())]
+    pairs = [tuple(p.split(",")) for p in args.pair] if args.pair else _default_pairs(sampled)
+    written = []
+    fig = basinjax.plot.histograms(res, attractors=found)
+    written.append(out / f"histograms.{args.format}")
+    fig.savefig(written[-1], dpi=150)
+    plt.close(fig)
+    for a_name, b_name in pairs:
+        dens = basinjax.density_2d(res, (a_name, b_name), bins=args.bins)
+        for att in found:
+            ax = basinjax.plot.density(dens, att)
+            written.append(out / f"density_{att}_{a_name}_{b_name}.{args.format}")
+            ax.figure.savefig(written[-1], dpi=150)
+            plt.close(ax.figure)
+    print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+def _spec(text: str, what: str) -> tuple[str, list[float]]:
+    name, sep, values = text.partition("=")
+    try:
+        if not sep:
+            raise ValueError
+        return name, [float(v) for v in values.split(":")]
+    except ValueError:
+        raise ValueError(
+            f"`--{what} {text}` must look like NAME="
+            + ("LOW:HIGH:POINTS" if what == "grid" else "VALUE")
+            + "."
+        ) from None
+
+
+def _basins(args) -> int:
+    import matplotlib as mpl
+
+    mpl.use("Agg")
+    import basinjax
+
+    model, _ = _case(args.case)
+    grid = {}
+    for g in args.grid:
+        name, v = _spec(g, "grid")
+        if len(v) != 3:
+            raise ValueError(f"`--grid {g}` must look like NAME=LOW:HIGH:POINTS.")
+        grid[name] = (v[0], v[1], int(v[2]))
+    fixed = {}
+    for f in args.fixed:
+        name, v = _spec(f, "fixed")
+        if len(v) != 1:
+            raise ValueError(f"`--fixed {f}` must look like NAME=VALUE.")
+        fixed[name] = v[0]
+    da = basinjax.basins_grid(model, grid, fixed, progress=not args.no_progress)
+    ax = basinjax.plot.basins(da) if da.ndim == 2 else basinjax.plot.basins_3d(da)
+    ax.set_title(", ".join(f"{k} = {v:g}" for k, v in fixed.items()), fontsize="medium")
+    ax.figure.savefig(args.output, dpi=150)
+    if args.save:
+        da.to_netcdf(args.save)
+    names = basinjax.basins.attractor_names(da)
+    shares = {names[k]: (da.values == k).mean() for k in sorted(set(da.values.ravel()))}
+    print(
+        "shares: " + ", ".join(f"{k} {v:.3f}" for k, v in shares.items()) + f"; wrote {args.output}"
+    )
+    return 0
+
+
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "plot":
+            return _plot(args)
+        if args.command == "basins":
+            return _basins(args)
     except (TypeError, ValueError) as e:
         print(f"basinjax: error: {e}", file=sys.stderr)
         return 2

@@ -30,6 +30,7 @@ def basin_stability(
     *,
     seed: int = 0,
     progress: bool = True,
+    store=None,
     **settings,
 ) -> xr.Dataset:
     """Basin stability: draw `n` random initial conditions, integrate each to its
@@ -44,6 +45,8 @@ def basin_stability(
     - `seed`: trial `i` draws from `fold_in(key(seed), i)`: the same seed gives the same
         answer whatever the chunk size.
     - `progress`: show a progress bar.
+    - `store`: a directory; finished trials are written there as they complete, and
+        the same call after an interruption resumes from it (see `basinjax.store`).
     - `**settings`: any field of `basinjax.Settings` (e.g. `max_blocks=5000`,
         `steps_per_period=128`, `dtype="float32"`), overriding model and defaults.
 
@@ -66,8 +69,6 @@ def basin_stability(
     def initial(index):
         return np.asarray(sampling.draw(seed, index, low_j, high_j))
 
-    out = _ensemble.run(model, s, initial, n, progress=progress, description=model.name)
-    y0 = initial(np.arange(n))
     attrs = {
         "seed": seed,
         "ranges": json.dumps(
@@ -75,4 +76,15 @@ def basin_stability(
         ),
         "method": "basin_stability",
     }
-    return results.build(model, s, out, y0, attrs)
+    opened = None
+    if store is not None:
+        from .store import Store
+
+        fingerprint = results.provenance(model, s, {"n": n, **attrs})
+        fingerprint = {k: v for k, v in fingerprint.items() if not k.startswith("version_")}
+        fingerprint["version_basinjax"] = results.versions()["version_basinjax"]
+        opened = Store(store, fingerprint, n)
+    out = _ensemble.run(
+        model, s, initial, n, progress=progress, description=model.name, store=opened
+    )
+    return results.build(model, s, out, initial(np.arange(n)), attrs)

@@ -1,9 +1,5 @@
-import os
+import jax
 
-os.environ.setdefault("MPLBACKEND", "Agg")
-
-import jax  # noqa: E402
-
-import basinjax  # noqa: E402,F401  (enables float64)
+import basinjax  # noqa: F401  (enables float64)
 
 jax.config.update("jax_numpy_rank_promotion", "raise")

@@ -24,3 +24,38 @@ def test_help_from_the_console_script():
         [sys.executable, "-m", "basinjax.cli", "--help"], capture_output=True, text=True
     )
     assert proc.returncode == 0 and "basinjax run" in proc.stdout
+
+
+def test_plot_draws_histograms_and_densities(tmp_path, capsys):
+    res_path = tmp_path / "r.nc"
+    assert (
+        cli.main(["run", "--case", "pendulum", "-n", "200", "-o", str(res_path), "--no-progress"])
+        == 0
+    )
+    assert cli.main(["plot", str(res_path), "-o", str(tmp_path / "figs"), "--bins", "8"]) == 0
+    files = sorted(p.name for p in (tmp_path / "figs").iterdir())
+    assert files == ["density_FP_theta_omega.png", "density_LC_theta_omega.png", "histograms.png"]
+
+
+def test_basins_command(tmp_path, capsys):
+    out = tmp_path / "b.png"
+    argv = [
+        "basins",
+        "--grid",
+        "phi=-3.1416:3.1416:6",
+        "--grid",
+        "phidot=-4:4:5",
+        "--fixed",
+        "x=-0.18",
+        "--fixed",
+        "xdot=1.70",
+        "-o",
+        str(out),
+        "--no-progress",
+        "--save",
+        str(tmp_path / "b.nc"),
+    ]
+    assert cli.main(argv) == 0
+    assert out.stat().st_size > 1000 and "shares: I" in capsys.readouterr().out
+    assert cli.main(["basins", "--grid", "phi=1:2"]) == 2
+    assert "NAME=LOW:HIGH:POINTS" in capsys.readouterr().err
