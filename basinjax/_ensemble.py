@@ -112,6 +112,36 @@ def _queues(pending: np.ndarray, size: int) -> list[np.ndarray]:
     return [pending[i : i + size] for i in range(0, len(pending), size)]
 
 
+def _padded(idx: np.ndarray, Q: int, initial, dtype):
+    full = np.zeros(Q, np.int64)
+    full[: len(idx)] = idx
+    return full.astype(np.int32), initial(full).astype(dtype), np.int32(len(idx))
+
+
+def _task(model, s_run, initial, idx, Q, dtype):
+    """One queue on a cluster worker: a fresh lane pool, run until every trial is done."""
+    pool = integrate.empty_pool(model, s_run, dtype)
+    qi, y0, nq = _padded(idx, Q, initial, dtype)
+    _, out = integrate.run_queue(model, s_run, pool, qi, y0, nq, np.bool_(True))
+    return jax.device_get(out)
+
+
+def _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar):
+    """Queues as Dask tasks; results taken in queue order, as a local run takes them."""
+    futures = client.map(
+        _task,
+        [model] * len(queues),
+        [s_run] * len(queues),
+        [initial] * len(queues),
+        queues,
+        [Q] * len(queues),
+        [dtype] * len(queues),
+        pure=False,
+    )
+    for f in futures:
+        bar.update(take(f.result()))
+
+
 def run(
     model: ODEModel,
     s: Settings,
@@ -121,13 +151,15 @@ def run(
     progress: bool = True,
     description: str = "trials",
     store=None,
+    client=None,
 ) -> Outcome:
     """Integrate trials 0..n-1 (initial conditions from `initial(indices)`).
 
     Queues of trials go round-robin to the workers, each with its own lane pool; the
     finished trials are grouped in queue order. With a `store` (a `store.Store`),
     trials it already holds are read back instead of integrated, and every batch of
-    finished trials is written to it before it is counted.
+    finished trials is written to it before it is counted. With a Dask `client`, each
+    queue is a task on the cluster, with a lane pool of its own.
     """
     dtype = integrate.as_dtype(s.dtype)
     devices = worker_devices(s)
@@ -141,13 +173,8 @@ def run(
     pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
 
     def work(w, idx):
-        n_queue = len(idx)
-        full = np.zeros(Q, np.int64)
-        full[:n_queue] = idx
-        y0 = initial(full).astype(dtype)
-        args = jax.device_put(
-            (full.astype(np.int32), y0, np.int32(n_queue), np.bool_(n_queue == 0)), devices[w]
-        )
+        qi, y0, nq = _padded(idx, Q, initial, dtype)
+        args = jax.device_put((qi, y0, nq, np.bool_(len(idx) == 0)), devices[w])
         pools[w], out = integrate.run_queue(model, s_run, pools[w], *args)
         return jax.device_get(out)
 
@@ -158,6 +185,13 @@ def run(
 
     queues = _queues(pending, Q)
     W = len(devices)
+    if client is not None:
+        with tqdm(
+            total=n, desc=description, unit="trial", disable=not progress, leave=False
+        ) as bar:
+            bar.update(int(collect.done.sum()))
+            _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
+        return _finish(model, s, collect)
     with (
         tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar,
         ThreadPoolExecutor(W) as ex,

@@ -49,7 +49,9 @@ def _present(ds: xr.Dataset, attractors) -> list[str]:
     return [a for a, k in zip(ds.attractor.values, keep, strict=True) if k]
 
 
-def histogram(hist: xr.Dataset, attractors=None, *, ax=None, reference: bool = True):
+def histogram(
+    hist: xr.Dataset, attractors=None, *, ax=None, reference: bool = True, legend: bool = True
+):
     """Probability of each attractor against one initial coordinate (Fig. 2, 4).
 
     Dots with 95% Wilson error bars per bin; the overall probability as a dashed line.
@@ -71,7 +73,8 @@ def histogram(hist: xr.Dataset, attractors=None, *, ax=None, reference: bool = T
     ax.set_xlim(
         float(hist[dim.replace("_bin", "_low")][0]), float(hist[dim.replace("_bin", "_high")][-1])
     )
-    ax.legend(title="solution", fontsize="small", frameon=False)
+    if legend:
+        ax.legend(title="solution", fontsize="small", frameon=False)
     return ax
 
 
@@ -86,7 +89,17 @@ def histograms(res: xr.Dataset, coords=None, attractors=None, bins: int = defaul
         1, len(coords), figsize=(3.6 * len(coords), 3.2), layout="constrained", squeeze=False
     )
     for c, ax in zip(coords, axes[0], strict=True):
-        histogram(histogram_1d(res, c, bins), attractors, ax=ax)
+        histogram(histogram_1d(res, c, bins), attractors, ax=ax, legend=False)
+    # One legend for the figure, outside the panels, so that it hides no data.
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        title="solution",
+        loc="outside right upper",
+        fontsize="small",
+        frameon=False,
+    )
     return fig
 
 

@@ -31,6 +31,7 @@ def basin_stability(
     seed: int = 0,
     progress: bool = True,
     store=None,
+    client=None,
     **settings,
 ) -> xr.Dataset:
     """Basin stability: draw `n` random initial conditions, integrate each to its
@@ -47,6 +48,8 @@ def basin_stability(
     - `progress`: show a progress bar.
     - `store`: a directory; finished trials are written there as they complete, and
         the same call after an interruption resumes from it (see `basinjax.store`).
+    - `client`: a `dask.distributed.Client`; queues of trials then run as tasks on its
+        cluster (e.g. `dask_jobqueue.SLURMCluster`), with the same result as locally.
     - `**settings`: any field of `basinjax.Settings` (e.g. `max_blocks=5000`,
         `steps_per_period=128`, `dtype="float32"`), overriding model and defaults.
 
@@ -85,6 +88,13 @@ def basin_stability(
         fingerprint["version_basinjax"] = results.versions()["version_basinjax"]
         opened = Store(store, fingerprint, n)
     out = _ensemble.run(
-        model, s, initial, n, progress=progress, description=model.name, store=opened
+        model,
+        s,
+        initial,
+        n,
+        progress=progress,
+        description=model.name,
+        store=opened,
+        client=client,
     )
     return results.build(model, s, out, initial(np.arange(n)), attrs)

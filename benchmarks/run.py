@@ -12,6 +12,7 @@ not tests: nothing here asserts a speed.
 
 import argparse
 import json
+import math
 import os
 import platform
 import resource
@@ -94,7 +95,8 @@ def one_numba(n: int) -> dict:
     import numba
 
     return {
-        "what": f"numba RK4, {baselines.PERIODS} periods x {baselines.SPP} steps, {numba.get_num_threads()} threads",
+        "what": f"numba RK4, {baselines.PERIODS} periods x {baselines.SPP} steps, "
+        f"{numba.get_num_threads()} threads",
         "n": n,
         "trials_per_s_warm": n / el,
         "probability": {"I": float((swing < 0.05).mean())},
@@ -123,19 +125,29 @@ def one_scipy(n: int) -> dict:
 
 
 PYBASIN_SCRIPT = r"""
-import json, time
+# pyBasin 0.2.0 on its damped driven pendulum case (alpha=0.1, T=0.5, K=1, its
+# default solver over t in [0, 1000], N=10,000), with its defaults for features and
+# clustering. Written against pyBasin's public API; nothing is copied from it.
+import json, math, time
 t0 = time.perf_counter()
-from pybasin.cases.pendulum import setup_pendulum_system  # pyBasin's own damped pendulum case
+import jax.numpy as jnp
 from pybasin.basin_stability_estimator import BasinStabilityEstimator
-props = setup_pendulum_system()
-bse = BasinStabilityEstimator(n=props["n"], ode_system=props["ode_system"], sampler=props["sampler"],
-    solver=props.get("solver"), feature_extractor=props.get("feature_extractor"),
-    cluster_classifier=props.get("cluster_classifier"))
+from pybasin.sampler import UniformRandomSampler
+from pybasin.solvers.jax_ode_system import JaxODESystem
+
+class Pendulum(JaxODESystem):
+    def ode(self, t, y, p):
+        return jnp.stack([y[1], -p[0] * y[1] + p[1] - p[2] * jnp.sin(y[0])])
+
+ode = Pendulum({"alpha": 0.1, "T": 0.5, "K": 1.0})
+off = math.asin(0.5)
+sampler = UniformRandomSampler([-math.pi + off, -10.0], [math.pi + off, 10.0], device="cpu")
+bse = BasinStabilityEstimator(ode_system=ode, sampler=sampler, n=10_000)
 t1 = time.perf_counter()
-bs = bse.estimate_bs()
+res = bse.run()
 t2 = time.perf_counter()
-print(json.dumps({"n": props["n"], "seconds": t2 - t1, "import_setup_s": t1 - t0,
-                  "bs": {str(k): float(v) for k, v in dict(bs).items()}}))
+print(json.dumps({"n": int(res["n_samples"]), "seconds": t2 - t1, "import_setup_s": t1 - t0,
+                  "bs": {str(k): float(v) for k, v in res["basin_stability"].items()}}))
 """
 
 
@@ -145,9 +157,12 @@ def one_pybasin() -> dict:
         msg = _install_pybasin()
         if msg:
             return {"what": "pyBasin 0.2.0", "skipped": msg}
+    # pyBasin looks for a project root (pyproject.toml or .git) for its cache: give it one.
+    work = Path(tempfile.mkdtemp())
+    (work / "pyproject.toml").write_text("")
     t0 = time.perf_counter()
     proc = subprocess.run(
-        [str(py), "-c", PYBASIN_SCRIPT], capture_output=True, text=True, timeout=3600
+        [str(py), "-c", PYBASIN_SCRIPT], capture_output=True, text=True, timeout=3600, cwd=work
     )
     wall = time.perf_counter() - t0
     if proc.returncode:
@@ -182,7 +197,7 @@ def _install_pybasin() -> str:
         return "no Python >= 3.12 found (set PYBASIN_PYTHON)"
     steps = [
         [str(python), "-m", "venv", str(PYBASIN_VENV)],
-        [str(PYBASIN_VENV / "bin" / "pip"), "install", "-q", "pybasin==0.2.0"],
+        [str(PYBASIN_VENV / "bin" / "pip"), "install", "-q", "pybasin[jax]==0.2.0"],
     ]
     for cmd in steps:
         proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -305,7 +320,7 @@ def _table(r) -> str:
             return
         prob = d.get("probability", {}).get(att, float("nan"))
         rows.append(
-            f"| {name} | {d['n']} | {d[key]:.0f} | {prob:.3f} | {d.get('peak_mb', float('nan')):.0f} |"
+            f"| {name} | {d['n']} | {d[key]:.0f} | {prob:.3f} | {d.get('peak_mb', math.nan):.0f} |"
         )
 
     row("basinjax Case 1 (warm)", b)
@@ -317,16 +332,19 @@ def _table(r) -> str:
     lines = rows + [""]
     if "trials_per_s_warm" in b and "trials_per_s_warm" in nb:
         lines.append(
-            f"basinjax / numba (Case 1, warm): {b['trials_per_s_warm'] / nb['trials_per_s_warm']:.2f}x"
+            "basinjax / numba (Case 1, warm): "
+            f"{b['trials_per_s_warm'] / nb['trials_per_s_warm']:.2f}x"
         )
         lines.append(f"basinjax / scipy: {b['trials_per_s_warm'] / sp['trials_per_s_warm']:.0f}x")
     if "trials_per_s_end_to_end" in pb and "trials_per_s_cold" in bp:
         lines.append(
-            f"basinjax / pyBasin (pendulum, end to end incl. compile): {bp['trials_per_s_cold'] / pb['trials_per_s_end_to_end']:.1f}x"
+            "basinjax / pyBasin (pendulum, end to end incl. compile): "
+            f"{bp['trials_per_s_cold'] / pb['trials_per_s_end_to_end']:.1f}x"
         )
     c = r["second_run_compile"]
     lines.append(
-        f"compile time: first process {c['first_process_s']:.2f} s, second process {c['second_process_s']:.2f} s"
+        f"compile time: first process {c['first_process_s']:.2f} s, "
+        f"second process {c['second_process_s']:.2f} s"
     )
     lines.append(
         "scaling: "

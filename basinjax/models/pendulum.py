@@ -13,6 +13,13 @@ import math
 import jax.numpy as jnp
 
 from ..model import AttractorTemplate, ODEModel
+from ..settings import Settings
+
+SETTINGS = Settings(dt=0.05)
+"""RK4 step 0.05 (the generic default is 0.02): the fastest motion is the rotation at
+omega ~ 5, so omega*dt = 0.25. Measured at n = 10,000 (seed 0): dt = 0.1, 0.05 and 0.02
+give identical counts; `tests/test_convergence.py` checks that halving it changes no
+probability by more than one standard error."""
 
 PAPER_RANGES = {
     "theta": (-math.pi + math.asin(0.5), math.pi + math.asin(0.5)),
@@ -26,7 +33,7 @@ def vector_field(t, y, p):
 
 
 def driven_pendulum(
-    alpha: float = 0.1, T: float = 0.5, K: float = 1.0, *, settings=None
+    alpha: float = 0.1, T: float = 0.5, K: float = 1.0, *, settings: Settings = SETTINGS
 ) -> ODEModel:
     """The damped pendulum with constant torque `T`; state `("theta", "omega")`.
 

@@ -1,0 +1,101 @@
+"""Property-based tests: any input gives a correct result or a clear error, and every
+trial ends with exactly one label."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import basinjax as bj
+
+FAST = {
+    "min_blocks": 24,
+    "max_blocks": 40,
+    "window": 16,
+    "max_period": 8,
+    "sample_dt": 1.0,
+    "dt": 0.1,
+}
+PROFILE = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _decay():
+    return bj.ODEModel(lambda t, y, a: -y, ("q",), name="decay")
+
+
+@PROFILE
+@given(
+    n=st.integers(1, 60),
+    seed=st.integers(0, 2**32 - 1),
+    low=st.floats(-50, 50),
+    width=st.floats(1e-3, 50),
+    chunk=st.sampled_from([1, 3, 16, 64]),
+    lanes=st.sampled_from([1, 2, 8]),
+)
+def test_every_trial_gets_one_label_and_the_right_one(n, seed, low, width, chunk, lanes):
+    res = bj.basin_stability(
+        _decay(),
+        {"q": (low, low + width)},
+        n,
+        seed=seed,
+        progress=False,
+        chunk_size=chunk,
+        lanes=lanes,
+        **FAST,
+    )
+    assert int(res["count"].sum()) == n == res.sizes["trial"]
+    assert math.isclose(float(res.probability.sum()), 1.0, abs_tol=1e-12)
+    assert np.all((res.q >= low) & (res.q <= low + width))
+    # q' = -q decays to the fixed point 0 from anywhere: every trial settles there.
+    assert float(res.probability.sel(attractor="FP")) == 1.0
+
+
+@PROFILE
+@given(n=st.integers(1, 40), threshold=st.floats(-1, 1), seed=st.integers(0, 1000))
+def test_nan_region_is_diverged_exactly(n, threshold, seed):
+    model = bj.ODEModel(lambda t, y, a: jnp.where(y > threshold, jnp.nan, -y), ("q",))
+    res = bj.basin_stability(model, {"q": (-1, 1)}, n, seed=seed, progress=False, **FAST)
+    names = list(res.attractor.values)
+    diverged = res.label.values == names.index("diverged")
+    np.testing.assert_array_equal(diverged, res.q.values > threshold)
+    assert int(res["count"].sum()) == n
+
+
+junk = st.one_of(
+    st.none(),
+    st.text(max_size=3),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.tuples(
+        st.floats(allow_nan=True, allow_infinity=True),
+        st.floats(allow_nan=True, allow_infinity=True),
+    ),
+    st.lists(st.integers(), max_size=3),
+)
+
+
+@PROFILE
+@given(value=junk, n=st.one_of(st.integers(-5, 3), st.floats(-1, 3), st.none()))
+def test_bad_ranges_and_n_raise_named_errors(value, n):
+    try:
+        res = bj.basin_stability(_decay(), {"q": value}, n, progress=False, **FAST)
+    except (TypeError, ValueError) as e:
+        assert "`ranges" in str(e) or "`n`" in str(e), e
+    else:  # accepted: then it must have been a valid range and n
+        assert isinstance(n, int) and n >= 1 and int(res["count"].sum()) == n
+
+
+@pytest.mark.parametrize(
+    "vf, error, match",
+    [
+        (lambda t, y, a: jnp.stack([y[0], y[0]]), ValueError, r"shape \(1,\)"),
+        (lambda t, y, a: jnp.ones((1,), jnp.int32), TypeError, "must return floats"),
+        (lambda t, y, a: 3.0, ValueError, "shape"),
+        (lambda t, y, a: y @ jnp.ones((3, 3)), ValueError, "failed when called"),
+    ],
+)
+def test_bad_vector_fields_raise_before_tracing(vf, error, match):
+    with pytest.raises(error, match=match):
+        bj.basin_stability(bj.ODEModel(vf, ("q",)), {"q": (-1, 1)}, 5, progress=False)
