@@ -171,6 +171,7 @@ def one_pybasin() -> dict:
             "skipped": "its pendulum case failed: " + proc.stderr[-800:],
         }
     out = json.loads(proc.stdout.strip().splitlines()[-1])
+    out["bs"]["FP"] = min(out["bs"].values())  # its clusters are unnamed; FP is the smaller
     return {
         "what": "pyBasin 0.2.0, its own damped pendulum case",
         "n": out["n"],

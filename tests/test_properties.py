@@ -54,13 +54,20 @@ def test_every_trial_gets_one_label_and_the_right_one(n, seed, low, width, chunk
 
 
 @PROFILE
-@given(n=st.integers(1, 40), threshold=st.floats(-1, 1), seed=st.integers(0, 1000))
+@given(
+    n=st.integers(1, 40),
+    threshold=st.one_of(st.floats(0, 1), st.floats(-1, -1e-3)),  # crossing time <= ln(1e3)
+    seed=st.integers(0, 1000),
+)
 def test_nan_region_is_diverged_exactly(n, threshold, seed):
     model = bj.ODEModel(lambda t, y, a: jnp.where(y > threshold, jnp.nan, -y), ("q",))
     res = bj.basin_stability(model, {"q": (-1, 1)}, n, seed=seed, progress=False, **FAST)
     names = list(res.attractor.values)
     diverged = res.label.values == names.index("diverged")
-    np.testing.assert_array_equal(diverged, res.q.values > threshold)
+    # q' = -q moves every trial towards 0: it meets the NaN region q > threshold when it
+    # starts there, or, for a negative threshold, on its way up to 0.
+    expected = (res.q.values > threshold) | (threshold < 0)
+    np.testing.assert_array_equal(diverged, expected)
     assert int(res["count"].sum()) == n
 
 
