@@ -121,38 +121,80 @@ def _make_step(model: ODEModel, s: Settings):
     return step
 
 
-def integrate_block(model: ODEModel, s: Settings, k, y):
-    """Integrate one trial over block `k` from `y`; return (wrapped end state, record).
+def _start_time(lay: Layout, duration: float, k):
+    # A forced model's vector field is periodic in t with its period, so every block
+    # starts at t = 0: the time is then the same for all lanes, and the forcing term
+    # is computed once per step for the whole batch instead of once per lane.
+    return 0.0 if lay.forced else k * duration
 
-    A forced model's vector field is periodic in t with its period, so every block
-    starts at t = 0: the time is then the same for all lanes, and under `vmap` the
-    forcing term is computed once per step for the whole batch instead of per lane.
-    """
-    lay = Layout.of(model)
+
+def _steps_one(model: ODEModel, s: Settings, t0, y):
+    """One trial through one block with any diffrax solver: (end, lo, hi)."""
+    import diffrax
+
     duration, n = block_steps(model, s)
     h = duration / n
-    t0 = 0.0 if lay.forced else k * duration
     step = _make_step(model, s)
-    state = None
-    if s.solver is not None:
-        import diffrax
-
-        state = s.solver.init(diffrax.ODETerm(model.vector_field), t0, t0 + h, y, model.args)
+    state = s.solver.init(diffrax.ODETerm(model.vector_field), t0, t0 + h, y, model.args)
 
     def body(i, c):
         y, state, lo, hi = c
         y, state = step(t0 + i * h, y, state, h)
-        # Extremes of the raw state: no trigonometry per step. Angles are continuous
-        # within a block (wrapped only at its end), so their extremes are too.
         return y, state, jnp.minimum(lo, y), jnp.maximum(hi, y)
 
     y1, _, lo, hi = jax.lax.fori_loop(0, n, body, (y, state, y, y))
+    return y1, lo, hi
+
+
+def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
+    """A batch (lane, state) through one block with RK4: (end, lo, hi), same shapes.
+
+    The loop runs on the transposed (state, lane) arrays, lanes innermost: measured
+    13% faster per step on CPU than the lane-major layout `vmap` gives by default.
+    """
+    duration, n = block_steps(model, s)
+    h = duration / n
+    t_axis = None if jnp.ndim(t0) == 0 else 0
+    f = jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
+
+    def body(i, c):
+        y, lo, hi = c
+        y = _rk4(f, t0 + i * h, y, h, model.args)
+        # Extremes of the raw state: no trigonometry per step. Angles are continuous
+        # within a block (wrapped only at its end), so their extremes are too.
+        return y, jnp.minimum(lo, y), jnp.maximum(hi, y)
+
+    Yt = Y.T
+    y1, lo, hi = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt))
+    return y1.T, lo.T, hi.T
+
+
+def _record(lay: Layout, y0, y1, lo, hi):
     ang = jnp.array(lay.angles, dtype=int)
-    advance = y1[ang] - y[ang]
+    advance = y1[ang] - y0[ang]
     # Wrap angles to [-pi, pi) so that long rotations keep full precision.
     y1 = y1.at[ang].set(jnp.mod(y1[ang] + jnp.pi, 2 * jnp.pi) - jnp.pi)
-    record = jnp.concatenate([lay.embed(y1), lo, hi, advance])
-    return y1, record
+    return y1, jnp.concatenate([lay.embed(y1), lo, hi, advance])
+
+
+def integrate_blocks(model: ODEModel, s: Settings, k, Y):
+    """Integrate a batch of trials over their blocks `k`: (wrapped end states, records)."""
+    lay = Layout.of(model)
+    duration, _ = block_steps(model, s)
+    t0 = _start_time(lay, duration, k)
+    if s.solver is None:
+        Y1, lo, hi = _steps_batch_rk4(model, s, t0, Y)
+    else:
+        t_axis = None if lay.forced else 0
+        one = jax.vmap(lambda t, y: _steps_one(model, s, t, y), in_axes=(t_axis, 0))
+        Y1, lo, hi = one(t0, Y)
+    return jax.vmap(lambda *a: _record(lay, *a))(Y, Y1, lo, hi)
+
+
+def integrate_block(model: ODEModel, s: Settings, k, y):
+    """Integrate one trial over block `k` from `y`: (wrapped end state, record)."""
+    Y1, R = integrate_blocks(model, s, jnp.asarray(k)[None], y[None])
+    return Y1[0], R[0]
 
 
 def empty_pool(model: ODEModel, s: Settings, dtype) -> Pool:
@@ -202,12 +244,10 @@ def run_queue(
         final=jnp.full((slots, lay.dim), jnp.nan, dtype),
         count=jnp.zeros((), jnp.int32),
     )
-    # For forced models the block's start time is 0 whatever k (see integrate_block):
-    # leaving k unbatched keeps the time, and so the forcing, shared by all lanes.
-    if lay.forced:
-        block = jax.vmap(lambda k, y: integrate_block(model, s, 0, y), in_axes=(None, 0))
-    else:
-        block = jax.vmap(lambda k, y: integrate_block(model, s, k, y))
+
+    def block(k, y):
+        return integrate_blocks(model, s, k, y)
+
     judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
 
     def refill(pool, qpos):

@@ -197,7 +197,7 @@ def save(ds: xr.Dataset, path) -> None:
     """Write a result to netCDF (`.nc`) or zarr (`.zarr`)."""
     path = str(path)
     if path.endswith(".zarr"):
-        ds.to_zarr(path, mode="w")
+        ds.to_zarr(path, mode="w", consolidated=False)  # needs the `zarr` extra
     else:
         ds.to_netcdf(path)
 
@@ -206,6 +206,6 @@ def open_result(path) -> xr.Dataset:
     """Load a result saved with `save` (netCDF or zarr), fully into memory."""
     path = str(path)
     if path.endswith(".zarr"):
-        return xr.open_zarr(path).load()
+        return xr.open_zarr(path, consolidated=False).load()
     with xr.open_dataset(path) as ds:
         return ds.load()

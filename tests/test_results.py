@@ -56,6 +56,12 @@ def test_netcdf_round_trip_is_lossless(result, tmp_path):
     assert list(back.kind.values) == list(result.kind.values)
 
 
+def test_zarr_round_trip_is_lossless(result, tmp_path):
+    path = tmp_path / "res.zarr"
+    bj.save(result, path)
+    xr.testing.assert_identical(bj.open_result(path), result)
+
+
 def test_table_lists_attractors(result):
     text = bj.results.table(result)
     assert "FP" in text and "R+" not in text and "LC" in text and "total" in text
