@@ -35,6 +35,10 @@ def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) 
         lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D :]
         desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
         desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
+    A = len(model.angles)
+    if model.n_events:  # forced: events per period; autonomous: surface hit (1) or not
+        per = period if lay.forced else 1
+        desc["events"] = [float(v) / per for v in disc[1 + A :]]
     desc["lo"] = dict(zip(model.names, lo.tolist(), strict=True))
     desc["hi"] = dict(zip(model.names, hi.tolist(), strict=True))
     rotating = any(w != 0 for w in desc["winding"].values())

@@ -31,20 +31,22 @@ from .settings import Settings
 
 def feature_sizes(lay) -> tuple[int, int]:
     """(continuous, discrete) feature counts for a model layout."""
-    E, D, A = lay.n_embed, lay.dim, len(lay.angles)
+    E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
     if lay.forced:
-        return 3 * E + 2 * D, 1 + A
-    return 2 * D + A, 1 + A
+        return 3 * E + 2 * D, 1 + A + V
+    return 2 * D + A, 1 + A + V
 
 
 def _split(lay, ring):
-    """(end, lo, hi, advance) columns of a ring of records."""
-    E, D, A = lay.n_embed, lay.dim, len(lay.angles)
+    """(end, lo, hi, advance, events) columns of a ring of records."""
+    E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
+    o = E + 2 * D + A
     return (
         ring[:, :E],
         ring[:, E : E + D],
         ring[:, E + D : E + 2 * D],
-        ring[:, E + 2 * D : E + 2 * D + A],
+        ring[:, E + 2 * D : o],
+        ring[:, o : o + V],
     )
 
 
@@ -64,9 +66,9 @@ def judge(lay, s: Settings, ring):
 
 
 def _judge_forced(lay, s: Settings, ring):
-    end, lo, hi, adv = _split(lay, ring)
+    end, lo, hi, adv, hits = _split(lay, ring)
     W = ring.shape[0]
-    comparable = jnp.concatenate([end, adv], axis=1)
+    comparable = jnp.concatenate([end, adv, hits], axis=1)
     errors = jnp.stack(
         [jnp.max(jnp.abs(comparable[p:] - comparable[:-p])) for p in range(1, s.max_period + 1)]
     )
@@ -86,12 +88,13 @@ def _judge_forced(lay, s: Settings, ring):
             jnp.where(skip, 0.0, jnp.max(jnp.where(last, hi, -big), axis=0)),
         ]
     )
-    disc = jnp.concatenate([period[None], turns.astype(jnp.int32)]).astype(jnp.int32)
-    return settled, feats, disc
+    events = jnp.sum(jnp.where(last, hits, 0.0), axis=0)  # per P periods
+    disc = jnp.concatenate([period[None], turns.astype(jnp.int32), events.astype(jnp.int32)])
+    return settled, feats, disc.astype(jnp.int32)
 
 
 def _judge_autonomous(lay, s: Settings, ring):
-    _, lo, hi, adv = _split(lay, ring)
+    _, lo, hi, adv, hits = _split(lay, ring)
     W = ring.shape[0]
     h = W // 2
     lo1, lo2 = jnp.min(lo[:h], axis=0), jnp.min(lo[h:], axis=0)
@@ -104,6 +107,10 @@ def _judge_autonomous(lay, s: Settings, ring):
     direction = jnp.where(rotating, jnp.sign(turn1 + turn2), 0).astype(jnp.int32)
     skip = _angle_mask(lay, rotating)
     diff = jnp.maximum(jnp.abs(lo1 - lo2), jnp.abs(hi1 - hi2))
+    # Event surfaces: hit in both halves or in neither (counts per half vary by one
+    # with the phase, so only whether a surface is hit is compared and kept).
+    hit1, hit2 = jnp.sum(hits[:h], axis=0) > 0, jnp.sum(hits[h:], axis=0) > 0
+    consistent = consistent & jnp.all(hit1 == hit2)
     settled = jnp.all(jnp.where(skip, 0.0, diff) < s.settle_tol) & consistent
     rate = (turn1 + turn2) / (W * s.sample_dt)
     feats = jnp.concatenate(
@@ -113,7 +120,7 @@ def _judge_autonomous(lay, s: Settings, ring):
             rate,
         ]
     )
-    disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction])
+    disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction, hit1.astype(jnp.int32)])
     return settled, feats, disc
 
 

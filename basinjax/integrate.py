@@ -37,6 +37,7 @@ class Layout(eqx.Module):
     angles: tuple[int, ...] = eqx.field(static=True)
     plain: tuple[int, ...] = eqx.field(static=True)
     forced: bool = eqx.field(static=True)
+    n_events: int = eqx.field(static=True, default=0)
 
     @property
     def n_embed(self) -> int:
@@ -44,13 +45,13 @@ class Layout(eqx.Module):
 
     @property
     def n_record(self) -> int:
-        return self.n_embed + 2 * self.dim + len(self.angles)
+        return self.n_embed + 2 * self.dim + len(self.angles) + self.n_events
 
     @staticmethod
     def of(model: ODEModel) -> "Layout":
         angles = model.angle_index
         plain = tuple(i for i in range(model.dim) if i not in angles)
-        return Layout(model.dim, angles, plain, model.period is not None)
+        return Layout(model.dim, angles, plain, model.period is not None, model.n_events)
 
     def embed(self, y: Float[Array, " state"]) -> Float[Array, " embed"]:
         # Same order as ODEModel.embedded_names.
@@ -147,34 +148,48 @@ def _steps_one(model: ODEModel, s: Settings, t0, y):
 
 
 def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
-    """A batch (lane, state) through one block with RK4: (end, lo, hi), same shapes.
+    """A batch (lane, state) through one block with RK4: (end, lo, hi, events).
 
     The loop runs on the transposed (state, lane) arrays, lanes innermost: measured
     13% faster per step on CPU than the lane-major layout `vmap` gives by default.
+    `events` counts, per surface and lane, the events of a hybrid model (see
+    `basinjax.events`).
     """
+    from . import events
+
     duration, n = block_steps(model, s)
     h = duration / n
-    t_axis = None if jnp.ndim(t0) == 0 else 0
-    f = jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
+    hybrid = model.events is not None
+    t_axis = 0 if hybrid or jnp.ndim(t0) else None
+    vf = jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
+
+    def f(t, y):
+        return vf(t, y, model.args)
 
     def body(i, c):
-        y, lo, hi = c
-        y = _rk4(f, t0 + i * h, y, h, model.args)
+        y, lo, hi, hits = c
+        t = t0 + i * h
+        if hybrid:
+            y, new = events.step(model, f, t, y, h)
+            hits = hits + new
+        else:
+            y = _rk4(vf, t, y, h, model.args)
         # Extremes of the raw state: no trigonometry per step. Angles are continuous
         # within a block (wrapped only at its end), so their extremes are too.
-        return y, jnp.minimum(lo, y), jnp.maximum(hi, y)
+        return y, jnp.minimum(lo, y), jnp.maximum(hi, y), hits
 
     Yt = Y.T
-    y1, lo, hi = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt))
-    return y1.T, lo.T, hi.T
+    hits = jnp.zeros((model.n_events, Y.shape[0]), jnp.int32)
+    y1, lo, hi, hits = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt, hits))
+    return y1.T, lo.T, hi.T, hits.T
 
 
-def _record(lay: Layout, y0, y1, lo, hi):
+def _record(lay: Layout, y0, y1, lo, hi, hits):
     ang = jnp.array(lay.angles, dtype=int)
     advance = y1[ang] - y0[ang]
     # Wrap angles to [-pi, pi) so that long rotations keep full precision.
     y1 = y1.at[ang].set(jnp.mod(y1[ang] + jnp.pi, 2 * jnp.pi) - jnp.pi)
-    return y1, jnp.concatenate([lay.embed(y1), lo, hi, advance])
+    return y1, jnp.concatenate([lay.embed(y1), lo, hi, advance, hits.astype(y1.dtype)])
 
 
 def integrate_blocks(model: ODEModel, s: Settings, k, Y):
@@ -183,12 +198,13 @@ def integrate_blocks(model: ODEModel, s: Settings, k, Y):
     duration, _ = block_steps(model, s)
     t0 = _start_time(lay, duration, k)
     if s.solver is None:
-        Y1, lo, hi = _steps_batch_rk4(model, s, t0, Y)
+        Y1, lo, hi, hits = _steps_batch_rk4(model, s, t0, Y)
     else:
         t_axis = None if lay.forced else 0
         one = jax.vmap(lambda t, y: _steps_one(model, s, t, y), in_axes=(t_axis, 0))
         Y1, lo, hi = one(t0, Y)
-    return jax.vmap(lambda *a: _record(lay, *a))(Y, Y1, lo, hi)
+        hits = jnp.zeros((Y.shape[0], 0), jnp.int32)
+    return jax.vmap(lambda *a: _record(lay, *a))(Y, Y1, lo, hi, hits)
 
 
 def integrate_block(model: ODEModel, s: Settings, k, y):

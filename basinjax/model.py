@@ -55,6 +55,13 @@ class ODEModel(eqx.Module):
     - `settings`: a `Settings` overriding `basinjax.defaults` for this model.
     - `name`: recorded in results.
     - `labels`: LaTeX labels for plots, `{name: r"$\\dot{x}$"}`.
+    - `events`, `reset`: make the model hybrid (impacts, switches).
+        `events(y, args)` returns an array of surfaces, positive where the state is
+        admissible; when one reaches 0 during a step, the crossing is located, the
+        state is put on the surface and replaced by `reset(y, j, args)` (j: which
+        surface), and integration goes on. See `basinjax.events`.
+    - `constraint`: `constraint(y, args) -> bool`, the admissible initial conditions;
+        sampling draws only those. Defaults to "every event surface positive".
     """
 
     vector_field: Callable = eqx.field(static=True)
@@ -66,6 +73,9 @@ class ODEModel(eqx.Module):
     settings: Settings | None = eqx.field(static=True, default=None)
     name: str = eqx.field(static=True, default="ODEModel")
     labels: tuple[tuple[str, str], ...] = eqx.field(static=True, default=())
+    events: Callable | None = eqx.field(static=True, default=None)
+    reset: Callable | None = eqx.field(static=True, default=None)
+    constraint: Callable | None = eqx.field(static=True, default=None)
 
     def __init__(
         self,
@@ -79,6 +89,9 @@ class ODEModel(eqx.Module):
         settings: Settings | None = None,
         name: str = "ODEModel",
         labels: Mapping[str, str] | None = None,
+        events: Callable | None = None,
+        reset: Callable | None = None,
+        constraint: Callable | None = None,
     ):
         from ._validate import check_model_fields
 
@@ -94,6 +107,14 @@ class ODEModel(eqx.Module):
         self.settings = settings
         self.name = str(name)
         self.labels = tuple((labels or {}).items())
+        if (events is None) != (reset is None):
+            raise ValueError("`events` and `reset` go together: give both or neither.")
+        for name_, fn in (("events", events), ("reset", reset), ("constraint", constraint)):
+            if fn is not None and not callable(fn):
+                raise TypeError(f"`{name_}` must be callable; got {fn!r}.")
+        self.events = events
+        self.reset = reset
+        self.constraint = constraint
 
     @property
     def dim(self) -> int:
@@ -110,6 +131,25 @@ class ODEModel(eqx.Module):
         for n in self.names:
             out += [f"cos({n})", f"sin({n})"] if n in self.angles else [n]
         return tuple(out)
+
+    @property
+    def n_events(self) -> int:
+        """Number of event surfaces (0 for a smooth model)."""
+        if self.events is None:
+            return 0
+        y = jax.ShapeDtypeStruct((self.dim,), np.float64)
+        return int(np.prod(jax.eval_shape(lambda y: self.events(y, self.args), y).shape))
+
+    def admissible(self, y, args=None):
+        """Whether initial condition `y` is admissible (JAX, one state)."""
+        import jax.numpy as jnp
+
+        args = self.args if args is None else args
+        if self.constraint is not None:
+            return jnp.asarray(self.constraint(y, args), bool)
+        if self.events is not None:
+            return jnp.all(self.events(y, args) > 0)
+        return jnp.asarray(True)
 
     def label_of(self, name: str) -> str:
         return dict(self.labels).get(name, name)

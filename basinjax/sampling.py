@@ -4,6 +4,7 @@ Trial `i` draws from `jax.random.fold_in(jax.random.key(seed), i)`, so the initi
 condition of a trial depends on (seed, i) only: not on chunking, order or device.
 """
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import jax.random as jr
@@ -26,5 +27,42 @@ def draw(
     def one(i):
         u = jr.uniform(jr.fold_in(base, i), low.shape, dtype=low.dtype)
         return jnp.where(high > low, low + u * (high - low), low)
+
+    return jax.vmap(one)(index)
+
+
+MAX_ATTEMPTS = 10_000
+"""Draws per trial before a constraint is declared unsatisfiable (an acceptance below
+~1e-3 would make a run mostly rejection work anyway)."""
+
+
+def _draw_one(base, i, low, high):
+    u = jr.uniform(jr.fold_in(base, i), low.shape, dtype=low.dtype)
+    return jnp.where(high > low, low + u * (high - low), low)
+
+
+@eqx.filter_jit
+def draw_admissible(model, seed, index, low, high):
+    """Initial conditions that satisfy the model's constraint, by rejection.
+
+    Attempt 0 of trial i is `draw`'s; attempt a > 0 draws from
+    `fold_in(fold_in(key(seed), i), a)`. Returns (states, attempts per trial);
+    attempts == MAX_ATTEMPTS marks a trial for which nothing admissible was found.
+    """
+    base = jr.key(jnp.asarray(seed, jnp.uint32))
+
+    def one(i):
+        y0 = _draw_one(base, i, low, high)
+        sub = jr.fold_in(base, i)
+
+        def cond(c):
+            y, a = c
+            return ~model.admissible(y) & (a < MAX_ATTEMPTS)
+
+        def body(c):
+            _, a = c
+            return _draw_one(sub, a, low, high), a + 1
+
+        return jax.lax.while_loop(cond, body, (y0, jnp.ones((), jnp.int32)))
 
     return jax.vmap(one)(index)

@@ -23,6 +23,21 @@ def check_model(model) -> None:
         raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
 
 
+def _admissible_volume(model, seed, n, low, high) -> dict:
+    """Check the constraint can be met and estimate the admissible share of the box."""
+    index = np.arange(16_384)  # a fixed sample: se of the fraction ~1.5% of it at p = 0.16
+    _, attempts = sampling.draw_admissible(model, seed, index, low, high)
+    attempts = np.asarray(attempts)
+    if (attempts >= sampling.MAX_ATTEMPTS).any():
+        raise ValueError(
+            "`ranges` and the model's constraint admit (almost) no initial condition: "
+            f"{sampling.MAX_ATTEMPTS} draws found none for some trials."
+        )
+    fraction = len(index) / attempts.sum()  # accepted draws / all draws
+    box = float(np.prod(np.where(high > low, high - low, 1.0)))
+    return {"admissible_fraction": fraction, "admissible_volume": fraction * box}
+
+
 def basin_stability(
     model: ODEModel,
     ranges: dict,
@@ -69,7 +84,14 @@ def basin_stability(
     model.check_vector_field(dtype)
     low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
 
+    constrained = model.constraint is not None or model.events is not None
+    admissible = {}
+    if constrained:
+        admissible = _admissible_volume(model, seed, n, low_j, high_j)
+
     def initial(index):
+        if constrained:
+            return np.asarray(sampling.draw_admissible(model, seed, index, low_j, high_j)[0])
         return np.asarray(sampling.draw(seed, index, low_j, high_j))
 
     attrs = {
@@ -78,6 +100,7 @@ def basin_stability(
             {k: [float(lo), float(hi)] for k, lo, hi in zip(model.names, low, high, strict=True)}
         ),
         "method": "basin_stability",
+        **admissible,
     }
     opened = None
     if store is not None:
