@@ -32,7 +32,13 @@ def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) 
         for key, v in (("min", mn), ("mean", mean), ("max", mx)):
             desc[key] = dict(zip(emb, v.tolist(), strict=True))
     else:
-        lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D :]
+        A = len(model.angles)
+        lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D : 2 * D + A]
+        if model.n_events:  # the state at the last event on each surface hit
+            sections = feats[2 * D + A :].reshape(model.n_events, D)
+            desc["event_state"] = [
+                dict(zip(model.names, r.tolist(), strict=True)) for r in sections
+            ]
         desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
         desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
     A = len(model.angles)
@@ -42,9 +48,10 @@ def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) 
     desc["lo"] = dict(zip(model.names, lo.tolist(), strict=True))
     desc["hi"] = dict(zip(model.names, hi.tolist(), strict=True))
     rotating = any(w != 0 for w in desc["winding"].values())
+    impacting = any(v > 0 for v in desc.get("events", ()))
     if rotating:
         desc["kind"] = "rotation"
-    elif np.all(hi - lo < s.rest_tol):
+    elif not impacting and np.all(hi - lo < s.rest_tol):
         desc["kind"] = "fixed_point"
     else:
         desc["kind"] = "periodic" if lay.forced else "limit_cycle"

@@ -30,11 +30,13 @@ import jax.numpy as jnp
 
 
 def _rk4(f, t, y, h, k1=None):
+    """RK4 on a (state, lane) batch; `t` and `h` scalars or one per lane."""
+    hy = h[None, :] if jnp.ndim(h) else h  # per-lane steps broadcast over the state
     k1 = f(t, y) if k1 is None else k1
-    k2 = f(t + h / 2, y + (h / 2) * k1)
-    k3 = f(t + h / 2, y + (h / 2) * k2)
-    k4 = f(t + h, y + h * k3)
-    return y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+    k2 = f(t + h / 2, y + (hy / 2) * k1)
+    k3 = f(t + h / 2, y + (hy / 2) * k2)
+    k4 = f(t + h, y + hy * k3)
+    return y + (hy / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
 def _hermite_root(g0, g1, m0, m1, iterations: int = 6):
@@ -71,7 +73,9 @@ def step(model, f, t, Y, h):
     """One RK4 step of a batch (state, lane) of a hybrid model.
 
     `f(t, Y)` is the vector field on the batch, `t` a scalar or one time per lane.
-    Returns the new batch and the events resolved, an int (surface, lane) count.
+    Returns the new batch, the events resolved (an int (surface, lane) count) and the
+    state at the last event on each surface, on the surface, before the reset
+    (surface, state, lane; NaN where none): a Poincare section at the impacts.
     """
     G = jax.vmap(lambda y: model.events(y, model.args), in_axes=1, out_axes=1)
     lanes = Y.shape[1]
@@ -88,7 +92,8 @@ def step(model, f, t, Y, h):
         g0 = jnp.maximum(G(Y)[j, lane], 0.0)
         dG = jax.vmap(
             lambda y, v: jax.jvp(lambda y: model.events(y, model.args), (y,), (v,))[1],
-            in_axes=(1, 1), out_axes=1,
+            in_axes=(1, 1),
+            out_axes=1,
         )
         m0 = h * dG(Y, k1)[j, lane]
         m1 = h * dG(Y1, f(t + h, Y1))[j, lane]
@@ -100,13 +105,18 @@ def step(model, f, t, Y, h):
         g2 = G(Yend)
         again = jnp.any(g2 < 0, axis=0)
         j2 = jnp.argmin(g2, axis=0)
-        Yend = jnp.where(again, land(Yend, j2), Yend)
-        hits = jax.nn.one_hot(j, n_surf, dtype=jnp.int32).T * crossed
-        hits = hits + jax.nn.one_hot(j2, n_surf, dtype=jnp.int32).T * (again & crossed)
-        return jnp.where(crossed, Yend, Y1), hits
+        project = jax.vmap(lambda y, j: _project(model, y, j), in_axes=(1, 0), out_axes=1)
+        first, second = project(Ystar, j), project(Yend, j2)
+        Yend = jnp.where(again[None], land(Yend, j2), Yend)
+        one = jax.nn.one_hot(j, n_surf, dtype=jnp.int32).T * crossed[None]
+        two = jax.nn.one_hot(j2, n_surf, dtype=jnp.int32).T * (again & crossed)[None]
+        section = jnp.where(one[:, None, :] > 0, first[None], jnp.nan)
+        section = jnp.where(two[:, None, :] > 0, second[None], section)
+        return jnp.where(crossed[None], Yend, Y1), one + two, section
 
     def smooth(_):
-        return Y1, jnp.zeros((n_surf, lanes), jnp.int32)
+        empty = jnp.full((n_surf,) + Y.shape, jnp.nan, Y.dtype)
+        return Y1, jnp.zeros((n_surf, lanes), jnp.int32), empty
 
     # Only batches with an event pay for locating it.
     return jax.lax.cond(jnp.any(crossed), resolve, smooth, None)

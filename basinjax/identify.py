@@ -34,11 +34,11 @@ def feature_sizes(lay) -> tuple[int, int]:
     E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
     if lay.forced:
         return 3 * E + 2 * D, 1 + A + V
-    return 2 * D + A, 1 + A + V
+    return 2 * D + A + V * D, 1 + A + V
 
 
 def _split(lay, ring):
-    """(end, lo, hi, advance, events) columns of a ring of records."""
+    """(end, lo, hi, advance, event counts) columns of a ring of records."""
     E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
     o = E + 2 * D + A
     return (
@@ -48,6 +48,21 @@ def _split(lay, ring):
         ring[:, E + 2 * D : o],
         ring[:, o : o + V],
     )
+
+
+def _sections(lay, ring):
+    """(window, surface, state): the last event state on each surface in each block."""
+    o = lay.n_embed + 2 * lay.dim + len(lay.angles) + lay.n_events
+    return ring[:, o:].reshape(ring.shape[0], lay.n_events, lay.dim)
+
+
+def _last_section(sections, hits):
+    """Per surface, the event state of the latest block (of these) with an event."""
+    W = hits.shape[0]
+    rows = jnp.where(hits > 0, jnp.arange(W)[:, None], -1)
+    latest = jnp.max(rows, axis=0)  # (surface,)
+    picked = sections[jnp.maximum(latest, 0), jnp.arange(sections.shape[1])]
+    return jnp.where((latest >= 0)[:, None], picked, jnp.nan)
 
 
 def _angle_mask(lay, rotating):
@@ -111,15 +126,28 @@ def _judge_autonomous(lay, s: Settings, ring):
     # with the phase, so only whether a surface is hit is compared and kept).
     hit1, hit2 = jnp.sum(hits[:h], axis=0) > 0, jnp.sum(hits[h:], axis=0) > 0
     consistent = consistent & jnp.all(hit1 == hit2)
+    impacting = jnp.any(hit1)
+    if lay.n_events:
+        # With events, the extremes of the velocities sit at the events, between
+        # steps, and are not sampled precisely; the state at the events is (it is
+        # located by root finding): compare the last event state on each surface hit
+        # (a Poincare section at the impacts) instead of the extremes.
+        sec = _sections(lay, ring)
+        s1, s2 = _last_section(sec[:h], hits[:h]), _last_section(sec[h:], hits[h:])
+        sec_diff = jnp.where(hit1[:, None], jnp.abs(s1 - s2), 0.0)
+        diff = jnp.where(impacting, 0.0, diff)
+        consistent = consistent & jnp.all(sec_diff < s.settle_tol)
     settled = jnp.all(jnp.where(skip, 0.0, diff) < s.settle_tol) & consistent
     rate = (turn1 + turn2) / (W * s.sample_dt)
-    feats = jnp.concatenate(
-        [
-            jnp.where(skip, 0.0, jnp.minimum(lo1, lo2)),
-            jnp.where(skip, 0.0, jnp.maximum(hi1, hi2)),
-            rate,
-        ]
-    )
+    ignore = skip | impacting  # extremes are imprecise with events (see above)
+    parts = [
+        jnp.where(ignore, 0.0, jnp.minimum(lo1, lo2)),
+        jnp.where(ignore, 0.0, jnp.maximum(hi1, hi2)),
+        rate,
+    ]
+    if lay.n_events:
+        parts.append(jnp.where(hit2[:, None], s2, 0.0).ravel())
+    feats = jnp.concatenate(parts)
     disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction, hit1.astype(jnp.int32)])
     return settled, feats, disc
 

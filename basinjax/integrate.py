@@ -45,7 +45,7 @@ class Layout(eqx.Module):
 
     @property
     def n_record(self) -> int:
-        return self.n_embed + 2 * self.dim + len(self.angles) + self.n_events
+        return self.n_embed + 2 * self.dim + len(self.angles) + self.n_events * (1 + self.dim)
 
     @staticmethod
     def of(model: ODEModel) -> "Layout":
@@ -167,21 +167,26 @@ def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
         return vf(t, y, model.args)
 
     def body(i, c):
-        y, lo, hi, hits = c
+        y, lo, hi, hits, last = c
         t = t0 + i * h
         if hybrid:
-            y, new = events.step(model, f, t, y, h)
+            y, new, section = events.step(model, f, t, y, h)
             hits = hits + new
+            last = jnp.where(new[:, None, :] > 0, section, last)
         else:
             y = _rk4(vf, t, y, h, model.args)
         # Extremes of the raw state: no trigonometry per step. Angles are continuous
         # within a block (wrapped only at its end), so their extremes are too.
-        return y, jnp.minimum(lo, y), jnp.maximum(hi, y), hits
+        return y, jnp.minimum(lo, y), jnp.maximum(hi, y), hits, last
 
     Yt = Y.T
-    hits = jnp.zeros((model.n_events, Y.shape[0]), jnp.int32)
-    y1, lo, hi, hits = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt, hits))
-    return y1.T, lo.T, hi.T, hits.T
+    L = Y.shape[0]
+    hits = jnp.zeros((model.n_events, L), jnp.int32)
+    last = jnp.full((model.n_events, model.dim, L), jnp.nan, Y.dtype)
+    y1, lo, hi, hits, last = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt, hits, last))
+    # Per lane: event counts, then the last event state on each surface (flattened).
+    events_rec = jnp.concatenate([hits.astype(Y.dtype), last.reshape(-1, L)], axis=0)
+    return y1.T, lo.T, hi.T, events_rec.T
 
 
 def _record(lay: Layout, y0, y1, lo, hi, hits):
@@ -203,7 +208,7 @@ def integrate_blocks(model: ODEModel, s: Settings, k, Y):
         t_axis = None if lay.forced else 0
         one = jax.vmap(lambda t, y: _steps_one(model, s, t, y), in_axes=(t_axis, 0))
         Y1, lo, hi = one(t0, Y)
-        hits = jnp.zeros((Y.shape[0], 0), jnp.int32)
+        hits = jnp.zeros((Y.shape[0], 0), Y.dtype)
     return jax.vmap(lambda *a: _record(lay, *a))(Y, Y1, lo, hi, hits)
 
 

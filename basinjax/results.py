@@ -121,6 +121,13 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
         hi,
         {"long_name": "maximum over the orbit (0 for a rotating angle)"},
     )
+    if model.n_events:
+        ev = np.array([[np.nan] * model.n_events if d is None else d["events"] for d in out.descs])
+        data["events"] = (
+            ("attractor", "event"),
+            ev,
+            {"long_name": "events per forcing period on each surface (autonomous: 1 if hit)"},
+        )
     for a, w in winding.items():
         data[f"winding_{a}"] = (
             "attractor",

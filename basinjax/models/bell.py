@@ -122,19 +122,23 @@ def _templates(merge_mirrors: bool):
     return (
         AttractorTemplate("rest", lambda d: d["kind"] == "fixed_point", "bell and clapper at rest"),
         AttractorTemplate(
-            "swing", lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 0),
+            "swing",
+            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 0),
             "swinging without impacts",
         ),
         AttractorTemplate(
-            six, lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 0),
+            six,
+            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 0),
             "falling clapper, impacts on one side (phi1 - phi2 = +alpha)",
         ),
         AttractorTemplate(
-            seven, lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 1),
+            seven,
+            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 1),
             "falling clapper, impacts on one side (phi1 - phi2 = -alpha), mirror of 6",
         ),
         AttractorTemplate(
-            "8", lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 1),
+            "8",
+            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 1),
             "symmetric falling clapper, impacts on both sides",
         ),
     )
@@ -184,8 +188,22 @@ def church_bell(
     if (Bb + m * lc**2) * Bc - (m * lc * l) ** 2 <= 0:
         raise ValueError("the mass matrix of Eqs. 11-12 is not positive definite for these values.")
     e = math.sqrt(k) if restitution == "energy" else k
-    values = dict(Tmax=Tmax, M=M, m=m, Bb=Bb, Bc=Bc, L=L, lc=lc, l=l, alpha=alpha,
-                  Dc=Dc, Db=Db, k=k, e=e, lr=lr)
+    values = dict(
+        Tmax=Tmax,
+        M=M,
+        m=m,
+        Bb=Bb,
+        Bc=Bc,
+        L=L,
+        lc=lc,
+        l=l,
+        alpha=alpha,
+        Dc=Dc,
+        Db=Db,
+        k=k,
+        e=e,
+        lr=lr,
+    )
     args = {key: jnp.asarray(float(v)) for key, v in values.items()}
     return ODEModel(
         vector_field,
@@ -194,8 +212,12 @@ def church_bell(
         templates=_templates(merge_mirrors),
         settings=settings,
         name=f"church_bell ({restitution} restitution)",
-        labels={"phi1": r"$\varphi_{1,0}$", "phi2": r"$\varphi_{2,0}$",
-                "phi1dot": r"$\dot{\varphi}_{1,0}$", "phi2dot": r"$\dot{\varphi}_{2,0}$"},
+        labels={
+            "phi1": r"$\varphi_{1,0}$",
+            "phi2": r"$\varphi_{2,0}$",
+            "phi1dot": r"$\dot{\varphi}_{1,0}$",
+            "phi2dot": r"$\dot{\varphi}_{2,0}$",
+        },
         events=surfaces,
         reset=impact,
     )

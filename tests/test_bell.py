@@ -1,0 +1,155 @@
+"""The church bell: conservation laws, the impact law, event location, regimes."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import basinjax as bj
+from basinjax import events, integrate
+from basinjax.models import bell
+
+from .helpers import difference_halfwidth
+
+
+def _conservative():
+    return bj.models.church_bell(Tmax=0.0, Db=0.0, Dc=0.0)
+
+
+def test_energy_conserved_between_impacts_to_solver_tolerance():
+    model = _conservative()
+    y0 = jnp.array([0.2, 0.1, 0.0, 0.3])  # a small swing: no impact within 1 s
+    y1, rec = integrate.integrate_block(model, model.settings, 0, y0)
+    assert float(rec[12]) == 0 and float(rec[13]) == 0  # record: end, lo, hi (4 each), counts
+    e0, e1 = bell.energy(y0, model.args), bell.energy(y1, model.args)
+    assert abs(float(e1 - e0)) < 1e-9 * abs(float(e0))
+
+
+@pytest.mark.parametrize("law, factor", [("energy", 0.05), ("velocity", 0.05**2)])
+def test_impact_conserves_momentum_and_scales_relative_energy(law, factor):
+    model = bj.models.church_bell(restitution=law)
+    p = model.args
+    alpha = float(p["alpha"])
+    y = jnp.array([0.3, 0.3 - alpha, 0.8, 2.1])  # on surface 0, clapper moving out
+    after = bell.impact(y, 0, p)
+    np.testing.assert_allclose(bell.momentum(after, p), bell.momentum(y, p), rtol=1e-13)
+    rel = lambda y: 0.5 * float(p["Bc"]) * float(y[3] - y[2]) ** 2  # noqa: E731
+    np.testing.assert_allclose(rel(after), factor * rel(y), rtol=1e-12)
+    assert float((after[3] - after[2]) * (y[3] - y[2])) < 0  # it bounces back
+    np.testing.assert_array_equal(after[:2], y[:2])
+
+
+def test_events_are_located_on_the_surface_and_no_state_ends_outside():
+    model = _conservative()
+    s = model.settings
+    # 64 trials started near the wall with the clapper flying out: all impact at once.
+    rng = np.random.default_rng(0)
+    alpha = float(model.args["alpha"])
+    y = np.zeros((64, 4))
+    y[:, 0] = rng.uniform(-0.3, 0.3, 64)
+    y[:, 1] = y[:, 0] - alpha + rng.uniform(1e-4, 5e-3, 64)
+    y[:, 3] = -rng.uniform(0.5, 3.0, 64)
+    Y1, rec = jax.jit(lambda k, y: integrate.integrate_blocks(model, s, k, y))(
+        jnp.zeros(64, jnp.int32), jnp.asarray(y)
+    )
+    rec = np.asarray(rec)
+    hits = rec[:, 12:14]  # counts per surface (after end 4, lo 4, hi 4, no angles)
+    section = rec[:, 14:].reshape(64, 2, 4)
+    assert np.all(hits.sum(axis=1) >= 1)
+    on = section[:, 0][hits[:, 0] > 0]
+    np.testing.assert_allclose(on[:, 0] - on[:, 1], alpha, atol=1e-14, rtol=0)
+    rel = np.asarray(Y1[:, 0] - Y1[:, 1])
+    assert np.all(np.abs(rel) <= alpha + 1e-12)
+
+
+def test_root_finding_locates_the_crossing_before_projection():
+    model = _conservative()
+    alpha = float(model.args["alpha"])
+    y = jnp.array([[0.1], [0.1 - alpha + 1e-3], [0.0], [-1.0]])  # (state, lane)
+    vf = jax.vmap(model.vector_field, in_axes=(0, 1, None), out_axes=1)
+    f = lambda t, y: vf(t, y, model.args)  # noqa: E731
+    h = 0.01
+    G = lambda y: bell.surfaces(y[:, 0], model.args)  # noqa: E731
+    y1 = events._rk4(f, jnp.zeros(1), y, h)
+    assert float(G(y1)[0]) < 0  # the step crosses surface 0
+    k1 = f(jnp.zeros(1), y)
+    g0, g1 = G(y)[0], G(y1)[0]
+    dg = lambda y, v: jax.jvp(lambda y: bell.surfaces(y, model.args), (y,), (v,))[1][0]  # noqa: E731
+    m0 = h * dg(y[:, 0], k1[:, 0])
+    m1 = h * dg(y1[:, 0], f(jnp.full(1, h), y1)[:, 0])
+    theta = events._hermite_root(g0, g1, m0, m1)
+    ystar = events._rk4(f, jnp.zeros(1), y, theta * h)
+    # The step moves the clapper ~1e-2 rad; the Hermite root lands within 1e-8 of the
+    # surface (measured 1.3e-10), which the projection then closes to rounding.
+    assert abs(float(G(ystar)[0])) < 1e-8
+
+
+@pytest.mark.parametrize(
+    "kw, match",
+    [
+        ({"alpha": 0.0}, "`alpha`"),
+        ({"alpha": -0.1}, "`alpha`"),
+        ({"k": 1.5}, "`k`"),
+        ({"k": -0.1}, "`k`"),
+        ({"Bc": -1.0}, "`Bc`"),
+        ({"Bb0": 100.0, "lr": 0.2}, "moment of inertia"),
+        ({"restitution": "plastic"}, "`restitution`"),
+    ],
+)
+def test_bad_parameters(kw, match):
+    with pytest.raises(ValueError, match=match):
+        bj.models.church_bell(**kw)
+
+
+def test_events_refuse_a_diffrax_solver():
+    import diffrax
+
+    with pytest.raises(ValueError, match="`solver`"):
+        bj.basin_stability(bj.models.church_bell(), bell.PAPER_RANGES, 4, solver=diffrax.Tsit5())
+
+
+N = 384
+
+
+@pytest.fixture(scope="module")
+def velocity_run():
+    return bj.basin_stability(
+        bj.models.church_bell(restitution="velocity"), bell.PAPER_RANGES, N, seed=5, progress=False
+    )
+
+
+def test_constrained_sampling_honours_the_clapper_condition(velocity_run):
+    alpha = 0.5349
+    assert np.all(np.abs(velocity_run.phi1 - velocity_run.phi2) < alpha)
+    # Admissible share of the (phi1, phi2) square: 1 - (2 pi - alpha)^2 / (2 pi)^2.
+    exact = 1 - (2 * math.pi - alpha) ** 2 / (2 * math.pi) ** 2
+    frac = velocity_run.attrs["admissible_fraction"]
+    # 16,384 accepted draws: relative sd of the ratio estimator ~ sqrt((1 - p) / 16384).
+    assert abs(frac - exact) < 4 * exact * math.sqrt((1 - exact) / 16384)
+
+
+def test_velocity_reading_has_regime_8_and_mirror_pair(velocity_run):
+    p = {a: float(velocity_run.probability.sel(attractor=a)) for a in ("6", "7", "8")}
+    assert p["8"] > 0.5 and p["6"] > 0 and p["7"] > 0
+    # 6 and 7 are equally likely: at 99.9% (this seed's sample sits 2.9 sigma apart;
+    # the exact mirror test below shows the engine itself is symmetric).
+    assert abs(p["6"] - p["7"]) < difference_halfwidth(p["6"], p["7"], N, z=3.2905)
+    ev = velocity_run.events
+    np.testing.assert_array_equal(ev.sel(attractor="8").values, [1, 1])
+    np.testing.assert_array_equal(ev.sel(attractor="6").values, [1, 0])
+    np.testing.assert_array_equal(ev.sel(attractor="7").values, [0, 1])
+    assert float(velocity_run.probability.sel(attractor="unresolved")) < 0.05
+
+
+def test_mirrored_initial_conditions_reach_the_mirrored_regime(velocity_run):
+    # The bell is symmetric under (phi, phidot) -> (-phi, -phidot), which swaps 6 and 7.
+    model = bj.models.church_bell(restitution="velocity")
+    y0 = np.stack([velocity_run[n].values[:96] for n in model.names], axis=1)
+    mirrored = bj.classify(model, -y0, progress=False)
+    names = bj.basins.attractor_names(mirrored)
+    swap = {"6": "7", "7": "6"}
+    got = [swap.get(names[k], names[k]) for k in mirrored.values]
+    want = list(velocity_run.attractor.values[velocity_run.label.values[:96]])
+    assert got == want
