@@ -33,6 +33,7 @@ from .results import open_result as open_result  # noqa: E402
 from .results import save as save  # noqa: E402
 from .settings import Settings as Settings  # noqa: E402
 from .stability import basin_stability as basin_stability  # noqa: E402
+from .sweep import sweep as sweep  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -50,4 +51,5 @@ __all__ = [
     "models",
     "open_result",
     "save",
+    "sweep",
 ]

@@ -45,7 +45,8 @@ def worker_devices(s: Settings) -> list:
     if s.workers is not None:
         count = s.workers
     elif devices[0].platform == "cpu":
-        count = max(len(devices), len(os.sched_getaffinity(0)))
+        cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        count = max(len(devices), cores or 1)
     else:
         count = len(devices)
     return [devices[w % len(devices)] for w in range(count)]

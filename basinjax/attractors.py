@@ -34,11 +34,10 @@ def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) 
     else:
         A = len(model.angles)
         lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D : 2 * D + A]
-        if model.n_events:  # the state at the last event on each surface hit
-            sections = feats[2 * D + A :].reshape(model.n_events, D)
-            desc["event_state"] = [
-                dict(zip(model.names, r.tolist(), strict=True)) for r in sections
-            ]
+        if model.n_events:  # extremes of the states at the events, per surface hit
+            sec = feats[2 * D + A :].reshape(model.n_events, 2, D)
+            for key, i in (("event_min", 0), ("event_max", 1)):
+                desc[key] = [dict(zip(model.names, r.tolist(), strict=True)) for r in sec[:, i]]
         desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
         desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
     A = len(model.angles)
@@ -82,7 +81,8 @@ def name_table(model: ODEModel, descs: list[dict]) -> tuple[list[str], np.ndarra
             if t.predicate(d):
                 assigned[i] = t.name
                 break
-    template_names = [t.name for t in model.templates if t.name in assigned]
+    # Several templates may share a name (e.g. a merged mirror pair): list it once.
+    template_names = list(dict.fromkeys(t.name for t in model.templates if t.name in assigned))
     generated: dict[str, list[int]] = {}
     for i, d in enumerate(descs):
         if assigned[i] is None:

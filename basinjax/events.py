@@ -28,15 +28,7 @@ never "stepping past" the surface.
 import jax
 import jax.numpy as jnp
 
-
-def _rk4(f, t, y, h, k1=None):
-    """RK4 on a (state, lane) batch; `t` and `h` scalars or one per lane."""
-    hy = h[None, :] if jnp.ndim(h) else h  # per-lane steps broadcast over the state
-    k1 = f(t, y) if k1 is None else k1
-    k2 = f(t + h / 2, y + (hy / 2) * k1)
-    k3 = f(t + h / 2, y + (hy / 2) * k2)
-    k4 = f(t + h, y + hy * k3)
-    return y + (hy / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
+from ._rk4 import rk4 as _rk4
 
 
 def _hermite_root(g0, g1, m0, m1, iterations: int = 6):

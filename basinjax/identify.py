@@ -34,7 +34,7 @@ def feature_sizes(lay) -> tuple[int, int]:
     E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
     if lay.forced:
         return 3 * E + 2 * D, 1 + A + V
-    return 2 * D + A + V * D, 1 + A + V
+    return 2 * D + A + 2 * V * D, 1 + A + V
 
 
 def _split(lay, ring):
@@ -56,13 +56,34 @@ def _sections(lay, ring):
     return ring[:, o:].reshape(ring.shape[0], lay.n_events, lay.dim)
 
 
-def _last_section(sections, hits):
-    """Per surface, the event state of the latest block (of these) with an event."""
-    W = hits.shape[0]
-    rows = jnp.where(hits > 0, jnp.arange(W)[:, None], -1)
-    latest = jnp.max(rows, axis=0)  # (surface,)
-    picked = sections[jnp.maximum(latest, 0), jnp.arange(sections.shape[1])]
-    return jnp.where((latest >= 0)[:, None], picked, jnp.nan)
+def _wrap_angles(lay, x):
+    """Wrap the angle components (last axis = state) to [-pi, pi)."""
+    if not lay.angles:
+        return x
+    is_angle = jnp.zeros((lay.dim,), bool).at[jnp.array(lay.angles)].set(True)
+    return jnp.where(is_angle, jnp.mod(x + jnp.pi, 2 * jnp.pi) - jnp.pi, x)
+
+
+def _section_test(lay, s: Settings, sec, hits, h):
+    """Do the event states of the second half recur in the first? And their extremes.
+
+    A periodic orbit meets each surface in a finite set of states: every event state
+    of the second half must then be within `settle_tol` of one of the first half
+    (this allows several distinct impacts per period). The features are, per surface,
+    the minimum and maximum of each coordinate over the second half's event states:
+    independent of the phase at which the trial entered the orbit.
+    """
+    first, second = sec[:h], sec[h:]  # (block, surface, state)
+    had1, had2 = hits[:h] > 0, hits[h:] > 0  # (block, surface)
+    d = _wrap_angles(lay, second[:, None] - first[None, :])  # (b2, b1, surface, state)
+    close = jnp.all(jnp.abs(d) < s.settle_tol, axis=-1) & had1[None, :, :]
+    recurs = jnp.all(~had2 | jnp.any(close, axis=1))
+    pts = _wrap_angles(lay, second)
+    big = jnp.asarray(jnp.inf, sec.dtype)
+    lo = jnp.min(jnp.where(had2[:, :, None], pts, big), axis=0)
+    hi = jnp.max(jnp.where(had2[:, :, None], pts, -big), axis=0)
+    hit = jnp.any(had2, axis=0)[:, None]
+    return recurs, jnp.concatenate([jnp.where(hit, lo, 0.0), jnp.where(hit, hi, 0.0)], axis=1)
 
 
 def _angle_mask(lay, rotating):
@@ -130,13 +151,11 @@ def _judge_autonomous(lay, s: Settings, ring):
     if lay.n_events:
         # With events, the extremes of the velocities sit at the events, between
         # steps, and are not sampled precisely; the state at the events is (it is
-        # located by root finding): compare the last event state on each surface hit
-        # (a Poincare section at the impacts) instead of the extremes.
-        sec = _sections(lay, ring)
-        s1, s2 = _last_section(sec[:h], hits[:h]), _last_section(sec[h:], hits[h:])
-        sec_diff = jnp.where(hit1[:, None], jnp.abs(s1 - s2), 0.0)
+        # located by root finding): test that the event states recur (a Poincare
+        # section at the impacts) instead of comparing the extremes.
+        recurs, sec_feats = _section_test(lay, s, _sections(lay, ring), hits, h)
         diff = jnp.where(impacting, 0.0, diff)
-        consistent = consistent & jnp.all(sec_diff < s.settle_tol)
+        consistent = consistent & recurs
     settled = jnp.all(jnp.where(skip, 0.0, diff) < s.settle_tol) & consistent
     rate = (turn1 + turn2) / (W * s.sample_dt)
     ignore = skip | impacting  # extremes are imprecise with events (see above)
@@ -146,7 +165,7 @@ def _judge_autonomous(lay, s: Settings, ring):
         rate,
     ]
     if lay.n_events:
-        parts.append(jnp.where(hit2[:, None], s2, 0.0).ravel())
+        parts.append(sec_feats.ravel())
     feats = jnp.concatenate(parts)
     disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction, hit1.astype(jnp.int32)])
     return settled, feats, disc

@@ -23,6 +23,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
 from . import identify
+from ._rk4 import rk4
 from .model import ODEModel
 from .settings import Settings
 
@@ -93,35 +94,6 @@ def block_steps(model: ODEModel, s: Settings) -> tuple[float, int]:
     return s.sample_dt, steps
 
 
-def _rk4(f, t, y, h, args):
-    # Classical RK4 written out: measured 1.5x faster per step than diffrax's generic
-    # Runge-Kutta step with the same tableau (no error estimate or dense output).
-    k1 = f(t, y, args)
-    k2 = f(t + h / 2, y + (h / 2) * k1, args)
-    k3 = f(t + h / 2, y + (h / 2) * k2, args)
-    k4 = f(t + h, y + h * k3, args)
-    return y + (h / 6) * (k1 + 2 * k2 + 2 * k3 + k4)
-
-
-def _make_step(model: ODEModel, s: Settings):
-    """step(t, y, state, h) -> (y, state); `state` is diffrax's solver state or None."""
-    if s.solver is None:
-        return lambda t, y, state, h: (
-            _rk4(model.vector_field, t, y, h, model.args),
-            state,
-        )
-    import diffrax
-
-    term = diffrax.ODETerm(model.vector_field)
-    solver = s.solver
-
-    def step(t, y, state, h):
-        y1, _, _, state, _ = solver.step(term, t, t + h, y, model.args, state, False)
-        return y1, state
-
-    return step
-
-
 def _start_time(lay: Layout, duration: float, k):
     # A forced model's vector field is periodic in t with its period, so every block
     # starts at t = 0: the time is then the same for all lanes, and the forcing term
@@ -135,12 +107,13 @@ def _steps_one(model: ODEModel, s: Settings, t0, y):
 
     duration, n = block_steps(model, s)
     h = duration / n
-    step = _make_step(model, s)
-    state = s.solver.init(diffrax.ODETerm(model.vector_field), t0, t0 + h, y, model.args)
+    term = diffrax.ODETerm(model.vector_field)
+    state = s.solver.init(term, t0, t0 + h, y, model.args)
 
     def body(i, c):
         y, state, lo, hi = c
-        y, state = step(t0 + i * h, y, state, h)
+        t = t0 + i * h
+        y, _, _, state, _ = s.solver.step(term, t, t + h, y, model.args, state, False)
         return y, state, jnp.minimum(lo, y), jnp.maximum(hi, y)
 
     y1, _, lo, hi = jax.lax.fori_loop(0, n, body, (y, state, y, y))
@@ -174,7 +147,7 @@ def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
             hits = hits + new
             last = jnp.where(new[:, None, :] > 0, section, last)
         else:
-            y = _rk4(vf, t, y, h, model.args)
+            y = rk4(f, t, y, h)
         # Extremes of the raw state: no trigonometry per step. Angles are continuous
         # within a block (wrapped only at its end), so their extremes are too.
         return y, jnp.minimum(lo, y), jnp.maximum(hi, y), hits, last

@@ -209,3 +209,23 @@ def basins_3d(da: xr.DataArray, *, ax=None, max_points: int = 40_000, hide=FAILU
         setter(_label(da[d]))
     ax.legend(title="solution", fontsize="small", markerscale=4, frameon=False)
     return ax
+
+
+def sweep(ds: xr.Dataset, attractors=None, *, ax=None, hide=FAILURES):
+    """Basin stability against a swept parameter, with 95% Wilson bands."""
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(5.0, 3.4), layout="constrained").add_subplot()
+    name = ds.attrs["parameter"]
+    x = ds[name].values
+    col = colours(ds.attractor.values)
+    for a in _present(ds, attractors):
+        if a in hide and attractors is None:
+            continue
+        r = ds.sel(attractor=a)
+        ax.plot(x, r.probability, "o-", ms=3, color=col[a], label=a)
+        ax.fill_between(x, r.ci_low, r.ci_high, color=col[a], alpha=0.2, lw=0)
+    ax.set_xlabel(name)
+    ax.set_ylabel("basin stability")
+    ax.set_ylim(0, 1)
+    ax.legend(title="solution", fontsize="small", frameon=False)
+    return ax

@@ -218,6 +218,8 @@ def _child(args) -> dict:
         return one_scipy(n or 6)
     if kind == "pybasin":
         return one_pybasin()
+    if kind == "memory":
+        return one_memory(n or 10_000)
     raise SystemExit(f"unknown measurement {args.only!r}")
 
 
@@ -240,6 +242,18 @@ def _second_run_compile() -> dict:
         "first_process_s": first.get("compile_s_first_call"),
         "second_process_s": second.get("compile_s_first_call"),
     }
+
+
+def one_memory(n: int) -> dict:
+    """Peak memory of a run of n trials, each cut short (48 periods, then unresolved):
+    memory does not depend on how long trials integrate, only on n and the batch."""
+    import basinjax as bj
+    from basinjax.models import duffing
+
+    model = bj.models.duffing_pendulum(**duffing.CASES[1])
+    t0 = time.perf_counter()
+    bj.basin_stability(model, duffing.PAPER_RANGES, n, progress=False, min_blocks=48, max_blocks=48)
+    return {"n": n, "seconds": time.perf_counter() - t0, "peak_mb": _peak_mb()}
 
 
 def _scaling(ns) -> list[dict]:
@@ -276,12 +290,22 @@ def main():
     p.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--large", action="store_true", help="scaling up to n = 1e6")
     p.add_argument("--no-pybasin", action="store_true")
+    p.add_argument(
+        "--memory",
+        action="store_true",
+        help="peak memory at n = 1e4 and 1e6 with trials cut at 48 periods (~10 min)",
+    )
     args = p.parse_args()
     if args.child:
         print(json.dumps(_child(args)))
         return
     if args.only:
         print(json.dumps(_spawn(args.only, args.n), indent=1))
+        return
+    if args.memory:
+        rows = [_spawn("memory", n) for n in (10_000, 1_000_000)]
+        (HERE / "memory.json").write_text(json.dumps(rows, indent=1))
+        print(json.dumps(rows, indent=1))
         return
     results = {
         "machine": {

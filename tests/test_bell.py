@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import basinjax as bj
-from basinjax import events, integrate
+from basinjax import events, identify, integrate
 from basinjax.models import bell
 
 from .helpers import difference_halfwidth
@@ -22,7 +22,8 @@ def test_energy_conserved_between_impacts_to_solver_tolerance():
     model = _conservative()
     y0 = jnp.array([0.2, 0.1, 0.0, 0.3])  # a small swing: no impact within 1 s
     y1, rec = integrate.integrate_block(model, model.settings, 0, y0)
-    assert float(rec[12]) == 0 and float(rec[13]) == 0  # record: end, lo, hi (4 each), counts
+    counts = identify._split(integrate.Layout.of(model), rec[None])[4]
+    np.testing.assert_array_equal(counts, 0)  # no impact within the block
     e0, e1 = bell.energy(y0, model.args), bell.energy(y1, model.args)
     assert abs(float(e1 - e0)) < 1e-9 * abs(float(e0))
 
@@ -54,9 +55,9 @@ def test_events_are_located_on_the_surface_and_no_state_ends_outside():
     Y1, rec = jax.jit(lambda k, y: integrate.integrate_blocks(model, s, k, y))(
         jnp.zeros(64, jnp.int32), jnp.asarray(y)
     )
-    rec = np.asarray(rec)
-    hits = rec[:, 12:14]  # counts per surface (after end 4, lo 4, hi 4, no angles)
-    section = rec[:, 14:].reshape(64, 2, 4)
+    lay = integrate.Layout.of(model)
+    hits = np.asarray(jax.vmap(lambda r: identify._split(lay, r[None])[4][0])(rec))
+    section = np.asarray(jax.vmap(lambda r: identify._sections(lay, r[None])[0])(rec))
     assert np.all(hits.sum(axis=1) >= 1)
     on = section[:, 0][hits[:, 0] > 0]
     np.testing.assert_allclose(on[:, 0] - on[:, 1], alpha, atol=1e-14, rtol=0)
@@ -153,3 +154,24 @@ def test_mirrored_initial_conditions_reach_the_mirrored_regime(velocity_run):
     got = [swap.get(names[k], names[k]) for k in mirrored.values]
     want = list(velocity_run.attractor.values[velocity_run.label.values[:96]])
     assert got == want
+
+
+def test_halving_the_step_changes_no_label(velocity_run):
+    # dt = 0.01 is the bell's default; at 0.005 every trial reaches the same regime
+    # (measured: 384 of 384). At 0.02 the unlocated switch of the motor's sgn(phi1')
+    # makes the orbit jitter and most trials never settle: the step is not larger.
+    model = bj.models.church_bell(restitution="velocity")
+    fine = bj.basin_stability(model, bell.PAPER_RANGES, 128, seed=5, progress=False, dt=0.005)
+    np.testing.assert_array_equal(fine.phi1.values, velocity_run.phi1.values[:128])
+    assert list(fine.attractor.values[fine.label.values]) == list(
+        velocity_run.attractor.values[velocity_run.label.values[:128]]
+    )
+
+
+def test_merge_mirrors_reports_6_and_7_together(velocity_run):
+    model = bj.models.church_bell(restitution="velocity", merge_mirrors=True)
+    merged = bj.basin_stability(model, bell.PAPER_RANGES, 128, seed=5, progress=False)
+    assert "6/7" in merged.attractor.values and "6" not in merged.attractor.values
+    first = velocity_run.attractor.values[velocity_run.label.values[:128]]
+    expected = int(np.isin(first, ["6", "7"]).sum())
+    assert int(merged["count"].sel(attractor="6/7")) == expected

@@ -35,3 +35,19 @@ def test_tightening_step_and_tolerance_changes_no_probability_beyond_stderr(case
             diff,
             base.stderr.values,
         )
+
+
+def test_fast_path_agrees_with_diffrax_reference_path():
+    # The reference path: diffrax's Tsit5 (5th order), stepped by diffrax, same steps.
+    import diffrax
+
+    model, ranges = CASES["duffing-case1"]
+    n = 400
+    fast = bj.basin_stability(model, ranges, n, seed=12, progress=False)
+    ref = bj.basin_stability(model, ranges, n, seed=12, progress=False, solver=diffrax.Tsit5())
+    assert list(ref.attractor.values) == list(fast.attractor.values)
+    same = fast.label.values == ref.label.values
+    # Trials near a fractal boundary may switch; the probabilities must agree.
+    assert same.mean() > 0.9, same.mean()
+    diff = np.abs(ref.probability.values - fast.probability.values)
+    assert np.all(diff <= 2 * fast.stderr.values + 1e-12), diff

@@ -26,7 +26,9 @@ interpretation made here:
   `restitution="energy"` (default, the paper's words: "coefficient of energy
   restitution", Eq. 13 scales the relative kinetic energy by k): w -> -sqrt(k) w;
   `restitution="velocity"`: w -> -k w.
-- g = 9.81 m/s^2. The angles are not wrapped: a bell that turns over keeps counting.
+- g = 9.81 m/s^2. phi1 and phi2 are angles (wrapped, rotations detected); the motor
+  and the impact condition use the wrapped angles, so a bell that turns over is
+  driven and struck as the real one would be.
 
 Regimes (templates): "6" and "7" are the mirror pair of "falling clapper" motions
 with impacts on one side only (6: on surface 0, phi1 - phi2 = +alpha; 7: surface 1),
@@ -52,9 +54,12 @@ PAPER_RANGES = {
 }
 """Eq. 15; the constraint |phi1 - phi2| < alpha is the model's (its event surfaces)."""
 
-SETTINGS = Settings(dt=0.01, sample_dt=1.0, max_blocks=1500)
-"""RK4 step 0.01 s against a bell period of ~2.7 s and a clapper period of ~2 s; one
-sample a second; up to 1500 s before a trial is `unresolved`."""
+SETTINGS = Settings(dt=0.01, sample_dt=1.0, max_blocks=1500, settle_tol=1e-4)
+"""RK4 step 0.01 s against a bell period of ~2.7 s and a clapper period of ~2 s (halving
+it changes no label, `tests/test_bell.py`); one sample a second; up to 1500 s before a
+trial is `unresolved`. Settle tolerance 1e-4 rather than 1e-5: the switch of the
+motor's sgn(phi1') is not located within the step, so at high torque the impact
+states of a periodic orbit repeat only to ~1e-4 (measured at Tmax = 650)."""
 
 
 def _parts(y, p):
@@ -64,10 +69,16 @@ def _parts(y, p):
     return phi1, phi2, w1, w2, D, c
 
 
+def _wrap(a):
+    return jnp.mod(a + jnp.pi, 2 * jnp.pi) - jnp.pi
+
+
 def vector_field(t, y, p):
     phi1, phi2, w1, w2, D, c = _parts(y, p)
+    # The motor acts near the bottom whatever the number of turns: wrap phi1 first.
+    bottom = _wrap(phi1)
     motor = jnp.where(
-        jnp.abs(phi1) <= jnp.pi / 15, p["Tmax"] * jnp.sign(w1) * jnp.cos(7.5 * phi1), 0.0
+        jnp.abs(bottom) <= jnp.pi / 15, p["Tmax"] * jnp.sign(w1) * jnp.cos(7.5 * bottom), 0.0
     )
     r1 = motor + c * w2**2 * jnp.sin(D) - (p["M"] * p["L"] + p["m"] * p["lc"]) * G * jnp.sin(phi1)
     r1 = r1 - p["Db"] * w1 + p["Dc"] * (w2 - w1)
@@ -80,9 +91,19 @@ def vector_field(t, y, p):
 
 
 def surfaces(y, p):
-    """Positive while the clapper is inside the bell: alpha -/+ (phi1 - phi2)."""
-    rel = y[0] - y[1]
+    """Positive while the clapper is inside the bell: alpha -/+ (phi1 - phi2).
+
+    The difference is wrapped to [-pi, pi): the angles are wrapped independently
+    between blocks, and a bell that turns over carries its clapper with it."""
+    rel = _wrap(y[0] - y[1])
     return jnp.stack([p["alpha"] - rel, p["alpha"] + rel])
+
+
+def inside(y, p):
+    """Eq. 15's condition on initial conditions, as the paper states it: |phi1 - phi2|
+    < alpha for angles in [-pi, pi] (so the corners of the square, the same
+    configurations turned by 2 pi, stay excluded: the white triangles of Fig. 7)."""
+    return jnp.abs(y[0] - y[1]) < p["alpha"]
 
 
 def momentum(y, p):
@@ -209,6 +230,7 @@ def church_bell(
         vector_field,
         ("phi1", "phi2", "phi1dot", "phi2dot"),
         args=args,
+        angles=("phi1", "phi2"),
         templates=_templates(merge_mirrors),
         settings=settings,
         name=f"church_bell ({restitution} restitution)",
@@ -220,4 +242,5 @@ def church_bell(
         },
         events=surfaces,
         reset=impact,
+        constraint=inside,
     )

@@ -1,0 +1,70 @@
+"""Basin stability as a control parameter varies: one run per value, one Dataset."""
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import xarray as xr
+
+from .model import ODEModel
+from .results import probability_vars
+from .stability import basin_stability
+
+
+def sweep(
+    model: ODEModel | Callable[[float], ODEModel],
+    name: str,
+    values: Sequence[float],
+    ranges: dict,
+    n: int,
+    *,
+    seed: int = 0,
+    progress: bool = True,
+    **settings,
+) -> xr.Dataset:
+    """Basin stability of each attractor over a range of one parameter.
+
+    **Arguments:**
+
+    - `model`: an `ODEModel` whose `args[name]` is varied, or a function
+        `value -> ODEModel` (for parameters that others derive from, such as the
+        bell's `lr`, pass `lambda v: church_bell(lr=v)`).
+    - `name`, `values`: the parameter and its values.
+    - `ranges`, `n`, `seed`, `**settings`: as for `basin_stability`; every value uses
+        the same seed, hence the same initial conditions (smoother curves).
+
+    **Returns:** a Dataset over (`name`, `attractor`) with `count`, `probability`,
+    `stderr`, `ci_low`, `ci_high`. Attractors are matched across values by name
+    (templates keep them apart), absent ones count 0.
+    """
+    values = list(values)
+    if not values:
+        raise ValueError("`values` must hold at least one parameter value.")
+    if isinstance(model, ODEModel):
+        if name not in (model.args or {}):
+            raise ValueError(
+                f"`{name}` is not a parameter of {model.name}; it has {sorted(model.args or {})}."
+            )
+        build = lambda v: model.with_args(**{name: np.asarray(float(v))})  # noqa: E731
+    elif callable(model):
+        build = model
+    else:
+        raise TypeError(
+            f"`model` must be an ODEModel or a function value -> ODEModel; got {model!r}."
+        )
+    runs = []
+    for v in values:
+        res = basin_stability(build(v), ranges, n, seed=seed, progress=progress, **settings)
+        runs.append(res["count"])
+    names = []
+    for r in runs:
+        names += [a for a in r.attractor.values if a not in names]
+    counts = np.stack(
+        [[int(r.sel(attractor=a)) if a in r.attractor else 0 for a in names] for r in runs]
+    )
+    dims = (name, "attractor")
+    ds = xr.Dataset(
+        {"count": (dims, counts), **probability_vars(counts, np.full((len(values), 1), n), dims)},
+        coords={name: np.asarray(values, float), "attractor": np.array(names, dtype=object)},
+        attrs={"n": n, "seed": seed, "parameter": name},
+    )
+    return ds
