@@ -31,6 +31,7 @@ class Outcome:
     names: list[str]  # attractors, then "unresolved", "diverged"
     descs: list[dict | None]  # per name; None for the two failure labels
     representative: np.ndarray  # (name, state) final state of a trial on it
+    initial: np.ndarray | None = None  # (trial, state) initial conditions
 
 
 def _pow2_at_least(n: int) -> int:
@@ -171,10 +172,12 @@ def run(
         for part in store.parts():
             collect(part)
     pending = np.flatnonzero(~collect.done)
+    y0_all = np.full((n, model.dim), np.nan, dtype)
     pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
 
     def work(w, idx):
         qi, y0, nq = _padded(idx, Q, initial, dtype)
+        y0_all[idx] = y0[: len(idx)]
         args = jax.device_put((qi, y0, nq, np.bool_(len(idx) == 0)), devices[w])
         pools[w], out = integrate.run_queue(model, s_run, pools[w], *args)
         return jax.device_get(out)
@@ -192,7 +195,7 @@ def run(
         ) as bar:
             bar.update(int(collect.done.sum()))
             _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
-        return _finish(model, s, collect)
+        return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
     with (
         tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar,
         ThreadPoolExecutor(W) as ex,
@@ -205,10 +208,18 @@ def run(
         if len(pending):  # flush: an empty queue runs each pool until all lanes idle
             for f in [ex.submit(work, w, np.zeros(0, np.int64)) for w in range(W)]:
                 bar.update(take(f.result()))
-    return _finish(model, s, collect)
+    return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
 
 
-def _finish(model, s, c: _Collector) -> Outcome:
+def _fill(y0_all, initial, Q, dtype):
+    """Initial conditions not drawn during the run (read from a store, or drawn on a
+    cluster), drawn here in queues of the same length: no new compilation."""
+    for idx in _queues(np.flatnonzero(np.isnan(y0_all[:, 0])), Q):
+        y0_all[idx] = _padded(idx, Q, initial, dtype)[1][: len(idx)]
+    return y0_all
+
+
+def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
     label, status = c.label, c.status
     n_used = int(np.asarray(c.table[2]))
     overflow = (status == integrate.SETTLED) & (label < 0)
@@ -237,4 +248,4 @@ def _finish(model, s, c: _Collector) -> Outcome:
         if merged_descs[j] is None:
             merged_descs[j] = descs[k]
             rep[j] = c.rep[k][3]
-    return Outcome(out_label, status, c.blocks, all_names, merged_descs, rep)
+    return Outcome(out_label, status, c.blocks, all_names, merged_descs, rep, y0)

@@ -29,9 +29,12 @@ def check_model(model) -> None:
 
 def _admissible_volume(model, seed, n, low, high) -> dict:
     """Check the constraint can be met and estimate the admissible share of the box."""
-    index = np.arange(16_384)  # a fixed sample: se of the fraction ~1.5% of it at p = 0.16
-    _, attempts = sampling.draw_admissible(model, seed, index, low, high)
-    attempts = np.asarray(attempts)
+    for size in (256, 16_384):  # a quick probe first, then a fixed sample (se ~1.5%)
+        index = np.arange(size)
+        _, attempts = sampling.draw_admissible(model, seed, index, low, high)
+        attempts = np.asarray(attempts)
+        if (attempts >= sampling.MAX_ATTEMPTS).any():
+            break
     if (attempts >= sampling.MAX_ATTEMPTS).any():
         raise ValueError(
             "`ranges` and the model's constraint admit (almost) no initial condition: "
@@ -39,7 +42,13 @@ def _admissible_volume(model, seed, n, low, high) -> dict:
         )
     fraction = len(index) / attempts.sum()  # accepted draws / all draws
     box = float(np.prod(np.where(high > low, high - low, 1.0)))
-    return {"admissible_fraction": fraction, "admissible_volume": fraction * box}
+    rule = model.constraint or model.events
+    name = f"{getattr(rule, '__module__', '')}.{getattr(rule, '__qualname__', repr(rule))}"
+    return {
+        "constraint": name if model.constraint else f"all event surfaces > 0 ({name})",
+        "admissible_fraction": fraction,
+        "admissible_volume": fraction * box,
+    }
 
 
 def basin_stability(
@@ -124,4 +133,4 @@ def basin_stability(
         store=opened,
         client=client,
     )
-    return results.build(model, s, out, initial(np.arange(n)), attrs)
+    return results.build(model, s, out, out.initial, attrs)

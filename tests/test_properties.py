@@ -106,3 +106,24 @@ def test_bad_ranges_and_n_raise_named_errors(value, n):
 def test_bad_vector_fields_raise_before_tracing(vf, error, match):
     with pytest.raises(error, match=match):
         bj.basin_stability(bj.ODEModel(vf, ("q",)), {"q": (-1, 1)}, 5, progress=False)
+
+
+@PROFILE
+@given(c=st.floats(-0.9, 0.9), n=st.integers(1, 30), seed=st.integers(0, 1000))
+def test_constraints_are_honoured_and_reported(c, n, seed):
+    model = bj.ODEModel(lambda t, y, a: -y, ("q",), constraint=lambda y, a: y[0] > c)
+    res = bj.basin_stability(model, {"q": (-1, 1)}, n, seed=seed, progress=False, **FAST)
+    assert np.all(res.q.values > c) and int(res["count"].sum()) == n
+    # The admissible share of [-1, 1] is (1 - c) / 2; 16,384 draws estimate it.
+    share = (1 - c) / 2
+    assert (
+        abs(res.attrs["admissible_fraction"] - share)
+        < 5 * share * math.sqrt((1 - share) / 16384) + 1e-3
+    )
+    assert "constraint" in res.attrs
+
+
+def test_unsatisfiable_constraint_is_a_clear_error():
+    model = bj.ODEModel(lambda t, y, a: -y, ("q",), constraint=lambda y, a: y[0] > 2.0)
+    with pytest.raises(ValueError, match="admit \\(almost\\) no initial condition"):
+        bj.basin_stability(model, {"q": (-1, 1)}, 5, progress=False)
