@@ -15,6 +15,12 @@ P = dict(f=0.5, omega=1.1, a=0.0909091, b=6.4, c=0.301511, d=3.37219, h=0.012955
 PERIODS, SPP, LAST = 200, 100, 10
 
 
+def initial_conditions(n: int, seed: int = 0) -> np.ndarray:
+    """Uniform draws in the paper's ranges (x, phi, xdot, phidot)."""
+    lo, hi = np.array([-2, -np.pi, -2, -4.0]), np.array([2, np.pi, 2, 4.0])
+    return lo + np.random.default_rng(seed).uniform(size=(n, 4)) * (hi - lo)
+
+
 def _rhs(t, y, f, om, a, b, c, d, h):
     x, p, xd, pd = y[0], y[1], y[2], y[3]
     s, co = math.sin(p), math.cos(p)

@@ -79,14 +79,10 @@ def one_basinjax(case: str, n: int) -> dict:
 
 
 def one_numba(n: int) -> dict:
-    import numpy as np
-
     sys.path.insert(0, str(HERE))
     import baselines
 
-    rng = np.random.default_rng(0)
-    lo, hi = np.array([-2, -np.pi, -2, -4.0]), np.array([2, np.pi, 2, 4.0])
-    y0 = lo + rng.uniform(size=(n, 4)) * (hi - lo)
+    y0 = baselines.initial_conditions(n)
     solve = baselines.numba_kernel()
     solve(y0[:2])  # compile
     t0 = time.perf_counter()
@@ -105,14 +101,10 @@ def one_numba(n: int) -> dict:
 
 
 def one_scipy(n: int) -> dict:
-    import numpy as np
-
     sys.path.insert(0, str(HERE))
     import baselines
 
-    rng = np.random.default_rng(0)
-    lo, hi = np.array([-2, -np.pi, -2, -4.0]), np.array([2, np.pi, 2, 4.0])
-    y0 = lo + rng.uniform(size=(n, 4)) * (hi - lo)
+    y0 = baselines.initial_conditions(n)
     t0 = time.perf_counter()
     baselines.scipy_solve(y0)
     el = time.perf_counter() - t0
