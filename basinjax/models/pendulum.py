@@ -15,10 +15,12 @@ import jax.numpy as jnp
 from ..model import AttractorTemplate, ODEModel
 from ..settings import Settings
 
-SETTINGS = Settings(dt=0.05)
+SETTINGS = Settings(dt=0.05, settle_tol=1e-4)
 """RK4 step 0.05 (the generic default is 0.02): the fastest motion is the rotation at
-omega ~ 5, so omega*dt = 0.25. Measured at n = 10,000 (seed 0): dt = 0.1, 0.05 and 0.02
-give identical counts; `tests/test_convergence.py` checks that halving it changes no
+omega ~ 5, so omega*dt = 0.25. Settle tolerance 1e-4 (default 1e-5): the fixed point
+and the rotation differ by O(1) in every feature. Measured at n = 10,000 (seed 0):
+dt = 0.1, 0.05, 0.02 and settle_tol 1e-5, 1e-4 give identical counts (1e-4: 20%
+faster); `tests/test_convergence.py` checks that halving either changes no
 probability by more than one standard error."""
 
 PAPER_RANGES = {
