@@ -31,7 +31,7 @@ class Outcome:
     names: list[str]  # attractors, then "unresolved", "diverged"
     descs: list[dict | None]  # per name; None for the two failure labels
     representative: np.ndarray  # (name, state) final state of a trial on it
-    initial: np.ndarray | None = None  # (trial, state) initial conditions
+    initial: np.ndarray  # (trial, state) initial conditions
 
 
 def _pow2_at_least(n: int) -> int:
@@ -173,6 +173,24 @@ def run(
             collect(part)
     pending = np.flatnonzero(~collect.done)
     y0_all = np.full((n, model.dim), np.nan, dtype)
+
+    def take(out) -> int:
+        if store is not None:  # on disk before it counts: a crash loses no counted trial
+            store.write(out)
+        return collect(out)
+
+    queues = _queues(pending, Q)
+    with tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar:
+        bar.update(int(collect.done.sum()))
+        if client is not None:
+            _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
+        elif queues:
+            _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar)
+    return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
+
+
+def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar):
+    """Queues round-robin to one lane pool per worker thread, taken in queue order."""
     pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
 
     def work(w, idx):
@@ -182,33 +200,15 @@ def run(
         pools[w], out = integrate.run_queue(model, s_run, pools[w], *args)
         return jax.device_get(out)
 
-    def take(out) -> int:
-        if store is not None:  # on disk before it counts: a crash loses no counted trial
-            store.write(out)
-        return collect(out)
-
-    queues = _queues(pending, Q)
     W = len(devices)
-    if client is not None:
-        with tqdm(
-            total=n, desc=description, unit="trial", disable=not progress, leave=False
-        ) as bar:
-            bar.update(int(collect.done.sum()))
-            _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
-        return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
-    with (
-        tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar,
-        ThreadPoolExecutor(W) as ex,
-    ):
-        bar.update(int(collect.done.sum()))
+    with ThreadPoolExecutor(W) as ex:
         for r in range(0, len(queues), W):
             futures = [ex.submit(work, w, q) for w, q in enumerate(queues[r : r + W])]
             for f in futures:
                 bar.update(take(f.result()))
-        if len(pending):  # flush: an empty queue runs each pool until all lanes idle
-            for f in [ex.submit(work, w, np.zeros(0, np.int64)) for w in range(W)]:
-                bar.update(take(f.result()))
-    return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
+        # Flush: an empty queue runs each pool until all its lanes are idle.
+        for f in [ex.submit(work, w, np.zeros(0, np.int64)) for w in range(W)]:
+            bar.update(take(f.result()))
 
 
 def _fill(y0_all, initial, Q, dtype):

@@ -140,6 +140,11 @@ class ODEModel(eqx.Module):
         y = jax.ShapeDtypeStruct((self.dim,), np.float64)
         return int(np.prod(jax.eval_shape(lambda y: self.events(y, self.args), y).shape))
 
+    @property
+    def constrained(self) -> bool:
+        """Whether initial conditions must satisfy a constraint (see `admissible`)."""
+        return self.constraint is not None or self.events is not None
+
     def admissible(self, y, args=None):
         """Whether initial condition `y` is admissible (JAX, one state)."""
         import jax.numpy as jnp

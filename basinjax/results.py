@@ -141,9 +141,7 @@ def build(
     model: ODEModel,
     s: Settings,
     out: Outcome,
-    initial: np.ndarray,
     attrs: dict,
-    trial_dims=("trial",),
 ) -> xr.Dataset:
     """The result Dataset of a run (see the module docstring for its schema)."""
     n = out.label.shape[0]
@@ -154,7 +152,7 @@ def build(
         "state": np.array(model.names, dtype=object),
     }
     for i, name in enumerate(model.names):
-        coords[name] = ("trial", initial[:, i], {"long_name": model.label_of(name)})
+        coords[name] = ("trial", out.initial[:, i], {"long_name": model.label_of(name)})
     ds = xr.Dataset(
         {
             "label": (

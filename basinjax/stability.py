@@ -97,7 +97,7 @@ def basin_stability(
     model.check_vector_field(dtype)
     low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
 
-    constrained = model.constraint is not None or model.events is not None
+    constrained = model.constrained
     admissible = {}
     if constrained:
         admissible = _admissible_volume(model, seed, n, low_j, high_j)
@@ -133,4 +133,4 @@ def basin_stability(
         store=opened,
         client=client,
     )
-    return results.build(model, s, out, out.initial, attrs)
+    return results.build(model, s, out, attrs)
