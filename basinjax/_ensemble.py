@@ -12,11 +12,10 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 from tqdm.auto import tqdm
 
-from . import attractors, identify, integrate
+from . import attractors, identify, integrate, orbit
 from .model import ODEModel
 from .settings import Settings
 
@@ -70,34 +69,45 @@ class _Collector:
     as an uninterrupted one does.
     """
 
-    def __init__(self, model, s, n, dtype):
+    def __init__(self, model, s, n, dtype, batch: int):
         n_feat, n_disc = identify.feature_sizes(integrate.Layout.of(model))
         K = s.max_attractors
         self.table = (
-            jnp.full((K, n_feat), jnp.nan, dtype),
-            jnp.zeros((K, n_disc), jnp.int32),
-            jnp.zeros((), jnp.int32),
+            np.full((K, n_feat), np.nan, dtype),
+            np.zeros((K, n_disc), np.int32),
+            np.zeros((), np.int32),
         )
-        self.tol = jnp.asarray(s.cluster_tol, dtype)
+        self.tol = np.asarray(s.cluster_tol, dtype)
+        self.batch = batch  # `group` always sees this many trials: compiled once
+        self.cpu = jax.devices("cpu")[0]
+        self._compiling = None
         self.label = np.full(n, -1, np.int64)
         self.status = np.full(n, integrate.UNRESOLVED, np.int64)
         self.blocks = np.zeros(n, np.int64)
         self.done = np.zeros(n, bool)
         self.rep: dict[int, tuple] = {}  # label -> (trial, features, disc, final state)
 
+    def precompile(self, executor) -> None:
+        """Compile `group` on another thread while the engine compiles: the first
+        run of a model then waits for one compilation at a time, not two in a row."""
+        feats = np.zeros((self.batch, self.table[0].shape[1]), self.table[0].dtype)
+        disc = np.zeros((self.batch, self.table[1].shape[1]), np.int32)
+        args = (feats, disc, np.zeros(self.batch, bool), *self.table, self.tol)
+        args = jax.device_put(args, self.cpu)  # as `_group` passes them: same cache entry
+        self._compiling = executor.submit(lambda: identify.group.lower(*args).compile())
+
     def __call__(self, out) -> int:
         """Take a batch of finished trials (a `Finished`, or the same as numpy)."""
         c = int(out.count)
         if c == 0:
             return 0
-        cpu = jax.devices("cpu")[0]
         idx = np.asarray(out.idx)[:c]
         status = np.asarray(out.status)[:c]
         feats, disc = np.asarray(out.features)[:c], np.asarray(out.disc)[:c]
-        valid = status == integrate.SETTLED
-        args = jax.device_put((feats, disc, valid, *self.table, self.tol), cpu)
-        lab, *self.table = identify.group(*args)
-        lab = np.asarray(lab)
+        lab = np.concatenate(
+            [self._group(feats[i : i + self.batch], disc[i : i + self.batch],
+                         status[i : i + self.batch]) for i in range(0, c, self.batch)]
+        )  # fmt: skip
         self.label[idx], self.status[idx] = lab, status
         self.blocks[idx] = np.asarray(out.blocks)[:c]
         self.done[idx] = True
@@ -108,6 +118,19 @@ class _Collector:
             if int(k) not in self.rep or idx[j] < self.rep[int(k)][0]:
                 self.rep[int(k)] = (int(idx[j]), feats[j], disc[j], final[j])
         return c
+
+    def _group(self, feats, disc, status):
+        """`identify.group` on one batch, padded to `self.batch` trials."""
+        if self._compiling is not None:
+            self._compiling.result()
+            self._compiling = None
+        c, pad = len(feats), self.batch - len(feats)
+        valid = np.pad(status == integrate.SETTLED, (0, pad))
+        feats = np.pad(feats, ((0, pad), (0, 0)))
+        disc = np.pad(disc, ((0, pad), (0, 0)))
+        args = jax.device_put((feats, disc, valid, *self.table, self.tol), self.cpu)
+        lab, *self.table = identify.group(*args)
+        return np.asarray(lab)[:c]
 
 
 def _queues(pending: np.ndarray, size: int) -> list[np.ndarray]:
@@ -167,7 +190,7 @@ def run(
     devices = worker_devices(s)
     lanes, Q = shapes(s, n, len(devices))
     s_run = s.replace(lanes=lanes)
-    collect = _Collector(model, s, n, dtype)
+    collect = _Collector(model, s, n, dtype, batch=Q + lanes)
     if store is not None:
         for part in store.parts():
             collect(part)
@@ -185,11 +208,11 @@ def run(
         if client is not None:
             _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
         elif queues:
-            _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar)
+            _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar, collect)
     return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
 
 
-def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar):
+def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar, collect):
     """Queues round-robin to one lane pool per worker thread, taken in queue order."""
     pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
 
@@ -201,7 +224,8 @@ def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, b
         return jax.device_get(out)
 
     W = len(devices)
-    with ThreadPoolExecutor(W) as ex:
+    with ThreadPoolExecutor(W + 1) as ex:
+        collect.precompile(ex)
         for r in range(0, len(queues), W):
             futures = [ex.submit(work, w, q) for w, q in enumerate(queues[r : r + W])]
             for f in futures:
@@ -230,7 +254,12 @@ def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
             stacklevel=3,
         )
         status = np.where(overflow, integrate.UNRESOLVED, status)
-    descs = [attractors.describe(model, s, c.rep[k][1], c.rep[k][2]) for k in range(n_used)]
+    orbits: list = [None] * n_used
+    if model.section is not None and n_used:
+        orbits = orbit.characterise(model, s, np.stack([c.rep[k][3] for k in range(n_used)]))
+    descs = [
+        attractors.describe(model, s, c.rep[k][1], c.rep[k][2], orbits[k]) for k in range(n_used)
+    ]
     names, index = attractors.name_table(model, descs)
     n_att = len(names)
     all_names = names + [attractors.UNRESOLVED, attractors.DIVERGED]

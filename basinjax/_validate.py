@@ -108,14 +108,6 @@ def check_model_fields(vector_field, names, period, angles, templates, settings)
     return names, angles, period
 
 
-def check_model_settings(model, s) -> None:
-    if model.events is not None and s.solver is not None:
-        raise ValueError(
-            "`solver`: a model with `events` is integrated by basinjax's RK4 stepper, "
-            "which locates the events; pass solver=None."
-        )
-
-
 def check_vector_field_output(out, dim: int, model_name: str) -> None:
     shape = getattr(out, "shape", None)
     if shape != (dim,):

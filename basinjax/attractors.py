@@ -18,8 +18,14 @@ UNRESOLVED = "unresolved"
 DIVERGED = "diverged"
 
 
-def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) -> dict:
-    """Human-readable description of one table entry (see `AttractorTemplate`)."""
+def describe(
+    model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray, orbit: dict | None = None
+) -> dict:
+    """Human-readable description of one table entry (see `AttractorTemplate`).
+
+    `orbit`: what `basinjax.orbit.characterise` found for it (autonomous models with a
+    `section`): its period, events per period and extremes replace the block-level ones.
+    """
     lay = Layout.of(model)
     E, D = lay.n_embed, lay.dim
     emb = model.embedded_names
@@ -41,19 +47,28 @@ def describe(model: ODEModel, s: Settings, feats: np.ndarray, disc: np.ndarray) 
         desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
         desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
     A = len(model.angles)
-    if model.n_events:  # forced: events per period; autonomous: surface hit (1) or not
-        per = period if lay.forced else 1
-        desc["events"] = [float(v) / per for v in disc[1 + A :]]
+    if model.n_events:
+        hit = disc[1 + A :]  # forced: events per P periods; autonomous: surface hit or not
+        desc["events_hit"] = [int(v > 0) for v in hit]
+        if lay.forced:
+            desc["events"] = [float(v) / period for v in hit]
+        else:  # per period of the section where the orbit was traced, else unknown
+            desc["events"] = (orbit or {}).get("events", [float("nan")] * model.n_events)
     desc["lo"] = dict(zip(model.names, lo.tolist(), strict=True))
     desc["hi"] = dict(zip(model.names, hi.tolist(), strict=True))
     rotating = any(w != 0 for w in desc["winding"].values())
-    impacting = any(v > 0 for v in desc.get("events", ()))
+    impacting = any(desc.get("events_hit", ()))
     if rotating:
         desc["kind"] = "rotation"
     elif not impacting and np.all(hi - lo < s.rest_tol):
         desc["kind"] = "fixed_point"
     else:
         desc["kind"] = "periodic" if lay.forced else "limit_cycle"
+    if orbit is not None and not lay.forced:
+        desc["period"] = orbit["period"]
+        desc["period_time"] = orbit["period_time"]
+        if orbit["period"] and not rotating:  # step-resolved extremes, events included
+            desc["lo"], desc["hi"] = orbit["lo"], orbit["hi"]
     return desc
 
 
@@ -66,7 +81,7 @@ def _base_name(desc: dict) -> str:
         return f"R{period or ''}{sign}"
     if kind == "periodic":
         return f"P{period}"
-    return "LC"
+    return f"LC{period or ''}"
 
 
 def name_table(model: ODEModel, descs: list[dict]) -> tuple[list[str], np.ndarray]:

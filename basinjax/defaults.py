@@ -76,6 +76,12 @@ REST_TOL = 1e-3
 """An angle whose cos/sin vary by less than this over the orbit is "at rest"; used by
 templates such as the Duffing-pendulum's solution I (pendulum hanging still)."""
 
+ORBIT_BLOCKS = 96
+"""Blocks over which an attractor of an autonomous model with a Poincare `section` is
+traced, step by step, to find its period and events per period (`basinjax.orbit`):
+four windows, so that an orbit returning to the section every ~2.7 blocks (the bell)
+shows 2 x `MAX_PERIOD` returns and more."""
+
 DIVERGENCE_BOUND = 1e6
 """A trial whose non-angle state exceeds this in absolute value, or becomes non-finite,
 is labelled `diverged` and stops being integrated."""

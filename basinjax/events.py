@@ -18,12 +18,18 @@ events. A clapper coming to rest against the bell thus moves with it, its relati
 velocity shrinking by the restitution factor at every step; no loop can run away and
 no trial ends outside the admissible region.
 
-Why not `diffrax.Event`: a vmapped `diffeqsolve` with an event has no restart, so an
-outer loop must restart it after every impact, and every lane waits for the slowest
-(measured on a 1-DoF impact oscillator: 220 trials/s against 740 trials/s for this
-fixed-step location with the same impact counts). The location here is a root find,
-never "stepping past" the surface.
+**Two paths.** `step` is the fast path (basinjax's RK4). `diffrax_block` is the
+reference path, taken when a `solver` is given: `diffrax.diffeqsolve` with a
+`diffrax.Event` per surface (down-crossings only, so that the restart on the surface
+does not re-fire) located by `optimistix.Newton`, restarted by an outer loop after
+every reset. It is slower: a vmapped `diffeqsolve` has no restart of its own, so
+every lane waits for the lane with the most events (measured on a 1-DoF impact
+oscillator: 220 trials/s against 740 trials/s for the fast path with the same impact
+counts). Both locate the crossing by root finding, never by stepping past it; tests
+check that they agree.
 """
+
+import functools as ft
 
 import jax
 import jax.numpy as jnp
@@ -112,3 +118,68 @@ def step(model, f, t, Y, h):
 
     # Only batches with an event pay for locating it.
     return jax.lax.cond(jnp.any(crossed), resolve, smooth, None)
+
+
+def _cond(model, j, t, y, args, **kwargs):
+    return model.events(y, args)[j]
+
+
+def diffrax_block(model, solver, t0, y, duration: float, n: int):
+    """One trial through one block with a diffrax `solver` and `diffrax.Event`.
+
+    Fixed steps of `duration / n` from each restart. Returns (end, lo, hi, events):
+    `events` as in `step`, flattened per trial: counts per surface, then the state at
+    the last event on each surface. Chattering: at most `2 n` events in a block (the
+    fast path's two a step); a trial reaching that finishes the block without event
+    location, then is put back on the surface it crossed and reset.
+    """
+    import diffrax
+    import optimistix as optx
+
+    h = duration / n
+    V = model.n_events
+    term = diffrax.ODETerm(model.vector_field)
+    conds = tuple(ft.partial(_cond, model, j) for j in range(V))
+    event = diffrax.Event(conds, optx.Newton(rtol=1e-12, atol=1e-12), direction=False)
+    t1 = t0 + duration
+
+    def solve(t, y, ev):
+        t = jnp.where(t < t1, t, t1 - h)  # finished lanes still run (vmap): keep t < t1
+        sol = diffrax.diffeqsolve(
+            term, solver, t, t1, h, y, model.args,
+            stepsize_controller=diffrax.ConstantStepSize(), event=ev,
+            saveat=diffrax.SaveAt(t1=True, steps=True), max_steps=n + 2, throw=False,
+        )  # fmt: skip
+        ok = jnp.isfinite(sol.ts)
+        last = jnp.sum(ok) - 1
+        lo = jnp.min(jnp.where(ok[:, None], sol.ys, jnp.inf), axis=0)
+        hi = jnp.max(jnp.where(ok[:, None], sol.ys, -jnp.inf), axis=0)
+        mask = jnp.stack(sol.event_mask) if ev is not None else jnp.zeros(V, bool)
+        return sol.ts[last], sol.ys[last], lo, hi, mask
+
+    def body(c):
+        t, y, lo, hi, hits, sec, count = c
+        t_e, y_e, lo_e, hi_e, mask = solve(t, y, event)
+        fired, j = jnp.any(mask), jnp.argmax(mask)
+        on = _project(model, y_e, j)
+        y_e = jnp.where(fired, model.reset(on, j, model.args), y_e)
+        new = jax.nn.one_hot(j, V, dtype=jnp.int32) * fired
+        sec = jnp.where(new[:, None] > 0, on[None], sec)
+        lo, hi = jnp.minimum(lo, lo_e), jnp.maximum(hi, hi_e)
+        return jnp.where(fired, t_e, t1), y_e, lo, hi, hits + new, sec, count + fired
+
+    def cond(c):
+        return (c[0] < t1) & (c[6] < 2 * n)
+
+    init = (t0, y, y, y, jnp.zeros(V, jnp.int32), jnp.full((V, y.shape[0]), jnp.nan, y.dtype), 0)
+    t, y, lo, hi, hits, sec, _ = jax.lax.while_loop(cond, body, init)
+    # Past the chattering limit: the rest of the block without location (rarely taken).
+    t_e, y_e, lo_e, hi_e, _ = solve(t, y, None)
+    g = model.events(y_e, model.args)
+    out, j = jnp.any(g < 0), jnp.argmin(g)
+    late = (t < t1) & out
+    y = jnp.where(t < t1, jnp.where(out, _land(model, y_e, j), y_e), y)
+    hits = hits + jax.nn.one_hot(j, V, dtype=jnp.int32) * late
+    lo = jnp.where(t < t1, jnp.minimum(lo, lo_e), lo)
+    hi = jnp.where(t < t1, jnp.maximum(hi, hi_e), hi)
+    return y, lo, hi, jnp.concatenate([hits.astype(y.dtype), sec.reshape(-1)])

@@ -177,6 +177,13 @@ def integrate_blocks(model: ODEModel, s: Settings, k, Y):
     t0 = _start_time(lay, duration, k)
     if s.solver is None:
         Y1, lo, hi, hits = _steps_batch_rk4(model, s, t0, Y)
+    elif model.events is not None:  # the reference path of a hybrid model
+        from .events import diffrax_block
+
+        duration, n = block_steps(model, s)
+        one = lambda t, y: diffrax_block(model, s.solver, t, y, duration, n)  # noqa: E731
+        t0 = jnp.broadcast_to(jnp.asarray(t0, Y.dtype), Y.shape[:1])
+        Y1, lo, hi, hits = jax.vmap(one)(t0, Y)
     else:
         t_axis = None if lay.forced else 0
         one = jax.vmap(lambda t, y: _steps_one(model, s, t, y), in_axes=(t_axis, 0))
@@ -194,11 +201,12 @@ def integrate_block(model: ODEModel, s: Settings, k, y):
 def empty_pool(model: ODEModel, s: Settings, dtype) -> Pool:
     lay = Layout.of(model)
     L = s.lanes
+    # numpy, not jnp: eager jnp calls would each compile a small XLA program.
     return Pool(
-        idx=jnp.full((L,), -1, dtype=jnp.int32),
-        y=jnp.zeros((L, lay.dim), dtype),
-        k=jnp.zeros((L,), jnp.int32),
-        ring=jnp.full((L, s.window, lay.n_record), jnp.nan, dtype),
+        idx=np.full((L,), -1, dtype=np.int32),
+        y=np.zeros((L, lay.dim), dtype),
+        k=np.zeros((L,), np.int32),
+        ring=np.full((L, s.window, lay.n_record), np.nan, dtype),
     )
 
 

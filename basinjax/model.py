@@ -29,6 +29,10 @@ class AttractorTemplate(eqx.Module):
         `lo`, `hi` (`{state: extreme over the orbit's steps}`; 0 for a rotating angle)
         and, for forced models, `min`, `max`, `mean` over the stroboscopic samples
         (`{embedded coordinate: value}`; angles embed as `cos(name)`, `sin(name)`).
+        Hybrid models add `events_hit` (per surface, 1 if hit) and `events` (per
+        surface, events per period; NaN for an autonomous model without `section`);
+        with a `section`, `period` counts returns to it and `period_time` is the
+        period in time units (`basinjax.orbit`).
     - `description`: one line for people, stored with the result.
     """
 
@@ -62,6 +66,11 @@ class ODEModel(eqx.Module):
         surface), and integration goes on. See `basinjax.events`.
     - `constraint`: `constraint(y, args) -> bool`, the admissible initial conditions;
         sampling draws only those. Defaults to "every event surface positive".
+    - `section`: `section(y, args) -> scalar`, a Poincare section of an autonomous
+        model: one *return* is counted each time it goes from positive to
+        non-positive (e.g. a velocity: one return per swing). With it, each attractor
+        is described by its period (returns per period, and time) and its events per
+        period (see `basinjax.orbit`).
     """
 
     vector_field: Callable = eqx.field(static=True)
@@ -76,6 +85,7 @@ class ODEModel(eqx.Module):
     events: Callable | None = eqx.field(static=True, default=None)
     reset: Callable | None = eqx.field(static=True, default=None)
     constraint: Callable | None = eqx.field(static=True, default=None)
+    section: Callable | None = eqx.field(static=True, default=None)
 
     def __init__(
         self,
@@ -92,6 +102,7 @@ class ODEModel(eqx.Module):
         events: Callable | None = None,
         reset: Callable | None = None,
         constraint: Callable | None = None,
+        section: Callable | None = None,
     ):
         from ._validate import check_model_fields
 
@@ -109,12 +120,16 @@ class ODEModel(eqx.Module):
         self.labels = tuple((labels or {}).items())
         if (events is None) != (reset is None):
             raise ValueError("`events` and `reset` go together: give both or neither.")
-        for name_, fn in (("events", events), ("reset", reset), ("constraint", constraint)):
+        hooks = {"events": events, "reset": reset, "constraint": constraint, "section": section}
+        for name_, fn in hooks.items():
             if fn is not None and not callable(fn):
                 raise TypeError(f"`{name_}` must be callable; got {fn!r}.")
+        if section is not None and period is not None:
+            raise ValueError("`section` is for autonomous models (`period` must be None).")
         self.events = events
         self.reset = reset
         self.constraint = constraint
+        self.section = section
 
     @property
     def dim(self) -> int:

@@ -97,7 +97,10 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
         "period": (
             "attractor",
             np.array(periods),
-            {"long_name": "period in forcing periods (0: not applicable, -1: no attractor)"},
+            {
+                "long_name": "period in forcing periods, or in returns to the Poincare "
+                "section of an autonomous model (0: unknown, -1: no attractor)"
+            },
         ),
         "representative": (
             ("attractor", "state"),
@@ -126,7 +129,19 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
         data["events"] = (
             ("attractor", "event"),
             ev,
-            {"long_name": "events per forcing period on each surface (autonomous: 1 if hit)"},
+            {"long_name": "events per period on each surface (NaN: period unknown)"},
+        )
+        hit = [[np.nan] * model.n_events if d is None else d["events_hit"] for d in out.descs]
+        data["events_hit"] = (
+            ("attractor", "event"),
+            np.array(hit, dtype=float),
+            {"long_name": "whether the orbit reaches each event surface (1) or not (0)"},
+        )
+    if model.section is not None:
+        data["period_time"] = (
+            "attractor",
+            np.array([np.nan if d is None else d.get("period_time", np.nan) for d in out.descs]),
+            {"long_name": "period of the orbit in model time units (NaN: unknown)"},
         )
     for a, w in winding.items():
         data[f"winding_{a}"] = (
@@ -180,21 +195,38 @@ def build(
     return ds
 
 
+def _orbit_columns(r: xr.Dataset) -> str:
+    """Events per period on each surface ("1+0"; "-" unknown) and the period in time."""
+    out = ""
+    if "events" in r:
+        ev = np.asarray(r["events"].values, float)
+        text = "-" if np.any(np.isnan(ev)) else "+".join(f"{v:g}" for v in ev)
+        out += f" {text:>9}"
+    if "period_time" in r:
+        t = float(r["period_time"])
+        out += f" {'-' if math.isnan(t) else f'{t:.3f}':>8}"
+    return out
+
+
 def table(ds: xr.Dataset) -> str:
-    """A plain-text probability table of a result."""
-    lines = [
-        f"{'attractor':>12} {'kind':>12} {'P':>5} {'count':>8} {'probability':>12}  95% interval"
-    ]
+    """A plain-text probability table of a result (with events per period and the
+    period's duration where the model has them)."""
+    head = f"{'attractor':>12} {'kind':>12} {'P':>5}"
+    head += f" {'events/P':>9}" if "events" in ds else ""
+    head += f" {'T':>8}" if "period_time" in ds else ""
+    lines = [head + f" {'count':>8} {'probability':>12}  95% interval"]
     for a in ds.attractor.values:
         r = ds.sel(attractor=a)
         if int(r["count"]) == 0 and a in ("unresolved", "diverged"):
             continue
         lines.append(
-            f"{a:>12} {str(r.kind.values):>12} {int(r.period):>5} {int(r['count']):>8} "
+            f"{a:>12} {str(r.kind.values):>12} {int(r.period):>5}{_orbit_columns(r)} "
+            f"{int(r['count']):>8} "
             f"{float(r.probability):>12.4f}  [{float(r.ci_low):.4f}, {float(r.ci_high):.4f}]"
         )
     total, p_total = int(ds["count"].sum()), float(ds.probability.sum())
-    lines.append(f"{'total':>12} {'':>12} {'':>5} {total:>8} {p_total:>12.4f}")
+    pad = len(head) - len(f"{'attractor':>12} {'kind':>12} {'P':>5}")
+    lines.append(f"{'total':>12} {'':>12} {'':>5}{'':>{pad}} {total:>8} {p_total:>12.4f}")
     return "\n".join(lines)
 
 

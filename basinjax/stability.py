@@ -14,11 +14,8 @@ from .settings import Settings
 
 def resolve_settings(model: ODEModel, overrides: dict) -> Settings:
     """Defaults, then the model's settings, then the call's keyword arguments."""
-    from ._validate import check_model_settings
-
     base = model.settings or Settings()
     s = base.replace(**overrides) if overrides else base
-    check_model_settings(model, s)
     return s
 
 

@@ -311,7 +311,11 @@ def main():
     results["basinjax_case1"] = _spawn("basinjax:1", 4000)
     results["numba_case1"] = _spawn("numba", 2000)
     results["scipy_case1"] = _spawn("scipy", 6)
-    results["basinjax_pendulum"] = _spawn("basinjax:pendulum", 10_000)
+    # The pendulum twice, in fresh processes sharing a new compilation cache: the very
+    # first run (everything compiled) and a second run (the persistent cache warm).
+    env = {**os.environ, "BASINJAX_CACHE_DIR": tempfile.mkdtemp()}
+    results["basinjax_pendulum_fresh_cache"] = _spawn("basinjax:pendulum", 10_000, env)
+    results["basinjax_pendulum"] = _spawn("basinjax:pendulum", 10_000, env)
     results["pybasin_pendulum"] = (
         {"skipped": "--no-pybasin"} if args.no_pybasin else _spawn("pybasin")
     )
@@ -344,7 +348,10 @@ def _table(r) -> str:
     row("basinjax Case 1 (cold, with compile)", b, "trials_per_s_cold")
     row("numba RK4 baseline, all cores", nb)
     row("scipy solve_ivp per trajectory", sp)
-    row("basinjax damped pendulum", bp, att="FP")
+    row("basinjax damped pendulum (warm)", bp, att="FP")
+    bf = r.get("basinjax_pendulum_fresh_cache", {})
+    row("basinjax damped pendulum (first call, empty cache)", bf, "trials_per_s_cold", att="FP")
+    row("basinjax damped pendulum (first call, warm cache)", bp, "trials_per_s_cold", att="FP")
     row("pyBasin damped pendulum (end to end)", pb, "trials_per_s_end_to_end", att="FP")
     lines = rows + [""]
     if "trials_per_s_warm" in b and "trials_per_s_warm" in nb:
@@ -354,10 +361,14 @@ def _table(r) -> str:
         )
         lines.append(f"basinjax / scipy: {b['trials_per_s_warm'] / sp['trials_per_s_warm']:.0f}x")
     if "trials_per_s_end_to_end" in pb and "trials_per_s_cold" in bp:
-        lines.append(
-            "basinjax / pyBasin (pendulum, end to end incl. compile): "
-            f"{bp['trials_per_s_cold'] / pb['trials_per_s_end_to_end']:.1f}x"
-        )
+        ref = pb["trials_per_s_end_to_end"]
+        for what, d, key in (
+            ("first call, empty compilation cache", bf, "trials_per_s_cold"),
+            ("first call, warm compilation cache", bp, "trials_per_s_cold"),
+            ("warm", bp, "trials_per_s_warm"),
+        ):
+            if key in d:
+                lines.append(f"basinjax / pyBasin (pendulum, {what}): {d[key] / ref:.1f}x")
     c = r["second_run_compile"]
     lines.append(
         f"compile time: first process {c['first_process_s']:.2f} s, "

@@ -42,9 +42,13 @@ def test_impact_conserves_momentum_and_scales_relative_energy(law, factor):
     np.testing.assert_array_equal(after[:2], y[:2])
 
 
-def test_events_are_located_on_the_surface_and_no_state_ends_outside():
+@pytest.mark.parametrize("solver", [None, "Tsit5"])
+def test_events_are_located_on_the_surface_and_no_state_ends_outside(solver):
+    import diffrax
+
     model = _conservative()
-    s = model.settings
+    # None: the fast path; Tsit5: the reference path through diffrax.Event.
+    s = model.settings.replace(solver=None if solver is None else diffrax.Tsit5())
     # 64 trials started near the wall with the clapper flying out: all impact at once.
     rng = np.random.default_rng(0)
     alpha = float(model.args["alpha"])
@@ -104,11 +108,23 @@ def test_bad_parameters(kw, match):
         bj.models.church_bell(**kw)
 
 
-def test_events_refuse_a_diffrax_solver():
+def test_diffrax_event_path_agrees_with_the_fast_path(velocity_run):
     import diffrax
 
-    with pytest.raises(ValueError, match="`solver`"):
-        bj.basin_stability(bj.models.church_bell(), bell.PAPER_RANGES, 4, solver=diffrax.Tsit5())
+    # The reference path (diffeqsolve + diffrax.Event + Newton, restarted after each
+    # impact) against the fast path (RK4 + Hermite root): the same regime for each
+    # trial (measured 64 of 64; the bell's basins are compact, so a trial near a
+    # boundary is rare, and 2 of 64 disagreeing are allowed for another platform's
+    # rounding).
+    model = bj.models.church_bell(restitution="velocity")
+    ref = bj.basin_stability(
+        model, bell.PAPER_RANGES, 64, seed=5, progress=False, solver=diffrax.Tsit5()
+    )
+    np.testing.assert_array_equal(ref.phi1.values, velocity_run.phi1.values[:64])
+    got = ref.attractor.values[ref.label.values]
+    want = velocity_run.attractor.values[velocity_run.label.values[:64]]
+    assert np.sum(got == want) >= 62
+    np.testing.assert_array_equal(ref.events.sel(attractor="8").values, [1, 1])
 
 
 N = 384
@@ -137,11 +153,29 @@ def test_velocity_reading_has_regime_8_and_mirror_pair(velocity_run):
     # 6 and 7 are equally likely: at 99.9% (this seed's sample sits 2.9 sigma apart;
     # the exact mirror test below shows the engine itself is symmetric).
     assert abs(p["6"] - p["7"]) < difference_halfwidth(p["6"], p["7"], N, z=3.2905)
+    # Impacts per period (one swing of the bell), on each side: exact counts.
     ev = velocity_run.events
     np.testing.assert_array_equal(ev.sel(attractor="8").values, [1, 1])
     np.testing.assert_array_equal(ev.sel(attractor="6").values, [1, 0])
     np.testing.assert_array_equal(ev.sel(attractor="7").values, [0, 1])
+    np.testing.assert_array_equal(velocity_run.period.sel(attractor=["6", "7", "8"]), 1)
     assert float(velocity_run.probability.sel(attractor="unresolved")) < 0.05
+
+
+def test_regimes_are_described_by_period_and_amplitude(velocity_run):
+    r = velocity_run
+    # The bell's period is ~2.7 s (module docstring); mirror images share it and have
+    # mirrored extremes (to the settle tolerance of their representatives, ~1e-4, plus
+    # the step resolution of the traced extremes, |phi'| dt ~ 2e-2 for velocities).
+    t6, t7 = float(r.period_time.sel(attractor="6")), float(r.period_time.sel(attractor="7"))
+    assert 2.5 < t6 < 3.0 and abs(t6 - t7) < 1e-3
+    lo6, hi7 = r.orbit_min.sel(attractor="6").values, r.orbit_max.sel(attractor="7").values
+    np.testing.assert_allclose(lo6[:2], -hi7[:2], atol=1e-3)
+    np.testing.assert_allclose(lo6[2:], -hi7[2:], atol=2e-2)
+    # 8 is the symmetric regime: its own mirror image.
+    lo8, hi8 = r.orbit_min.sel(attractor="8").values, r.orbit_max.sel(attractor="8").values
+    np.testing.assert_allclose(lo8[:2], -hi8[:2], atol=1e-3)
+    np.testing.assert_allclose(lo8[2:], -hi8[2:], atol=2e-2)
 
 
 def test_mirrored_initial_conditions_reach_the_mirrored_regime(velocity_run):

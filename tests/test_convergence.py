@@ -18,7 +18,7 @@ CASES = {
 }
 TIGHTER = {
     "duffing-case1": [{"steps_per_period": 128}, {"settle_tol": 5e-6}],
-    "pendulum": [{"dt": 0.025}, {"settle_tol": 5e-5}],
+    "pendulum": [{"dt": 0.05}, {"settle_tol": 5e-5}],
 }
 
 

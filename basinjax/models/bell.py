@@ -30,10 +30,13 @@ interpretation made here:
   and the impact condition use the wrapped angles, so a bell that turns over is
   driven and struck as the real one would be.
 
-Regimes (templates): "6" and "7" are the mirror pair of "falling clapper" motions
-with impacts on one side only (6: on surface 0, phi1 - phi2 = +alpha; 7: surface 1),
-"8" the symmetric falling clapper with impacts on both sides; "rest" and "swing"
-(no impacts) are named too; anything else gets a generated name. With
+Regimes (templates): each attractor's orbit is traced once more (`basinjax.orbit`,
+with the section `swing`: one return per swing of the bell) for its period and its
+impacts per period on each side. "6" and "7" are the mirror pair of "falling clapper"
+motions with one impact per period, on one side (6: surface 0, phi1 - phi2 = +alpha;
+7: surface 1), "8" the symmetric falling clapper with two impacts per period, one on
+each side; "rest" and "swing" (no impacts) are named too; anything else (other impact
+counts, a period not found) gets a generated name such as "LC2". With
 `merge_mirrors=True`, 6 and 7 are reported together as "6/7", as the paper does.
 """
 
@@ -134,8 +137,17 @@ def impact(y, j, p):
     return jnp.stack([phi1, phi2, w1_after, w1_after + w_after])
 
 
-def _sides(d):
-    return tuple(int(v > 0) for v in d.get("events", (0, 0)))
+def swing(y, p):
+    """The Poincare section: phi1' going from positive to non-positive, the bell at
+    its deflection on the positive side; one return per swing of the bell."""
+    return y[2]
+
+
+def _per_swing(d):
+    """Impacts on each side per swing of the bell (None: no period found)."""
+    if not d.get("period"):
+        return None
+    return tuple(v / d["period"] for v in d["events"])
 
 
 def _templates(merge_mirrors: bool):
@@ -144,23 +156,23 @@ def _templates(merge_mirrors: bool):
         AttractorTemplate("rest", lambda d: d["kind"] == "fixed_point", "bell and clapper at rest"),
         AttractorTemplate(
             "swing",
-            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 0),
+            lambda d: d["kind"] == "limit_cycle" and tuple(d["events_hit"]) == (0, 0),
             "swinging without impacts",
         ),
         AttractorTemplate(
             six,
-            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 0),
-            "falling clapper, impacts on one side (phi1 - phi2 = +alpha)",
+            lambda d: d["kind"] == "limit_cycle" and _per_swing(d) == (1, 0),
+            "falling clapper, one impact per period, on one side (phi1 - phi2 = +alpha)",
         ),
         AttractorTemplate(
             seven,
-            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (0, 1),
-            "falling clapper, impacts on one side (phi1 - phi2 = -alpha), mirror of 6",
+            lambda d: d["kind"] == "limit_cycle" and _per_swing(d) == (0, 1),
+            "falling clapper, one impact per period (phi1 - phi2 = -alpha), mirror of 6",
         ),
         AttractorTemplate(
             "8",
-            lambda d: d["kind"] == "limit_cycle" and _sides(d) == (1, 1),
-            "symmetric falling clapper, impacts on both sides",
+            lambda d: d["kind"] == "limit_cycle" and _per_swing(d) == (1, 1),
+            "symmetric falling clapper, two impacts per period, one on each side",
         ),
     )
 
@@ -243,4 +255,5 @@ def church_bell(
         events=surfaces,
         reset=impact,
         constraint=inside,
+        section=swing,
     )
