@@ -86,6 +86,7 @@ class ODEModel(eqx.Module):
     reset: Callable | None = eqx.field(static=True, default=None)
     constraint: Callable | None = eqx.field(static=True, default=None)
     section: Callable | None = eqx.field(static=True, default=None)
+    n_events: int = eqx.field(static=True, default=0)  # event surfaces; 0 if smooth
 
     def __init__(
         self,
@@ -130,6 +131,7 @@ class ODEModel(eqx.Module):
         self.reset = reset
         self.constraint = constraint
         self.section = section
+        self.n_events = 0 if events is None else _count_surfaces(events, len(names), args)
 
     @property
     def dim(self) -> int:
@@ -146,14 +148,6 @@ class ODEModel(eqx.Module):
         for n in self.names:
             out += [f"cos({n})", f"sin({n})"] if n in self.angles else [n]
         return tuple(out)
-
-    @property
-    def n_events(self) -> int:
-        """Number of event surfaces (0 for a smooth model)."""
-        if self.events is None:
-            return 0
-        y = jax.ShapeDtypeStruct((self.dim,), np.float64)
-        return int(np.prod(jax.eval_shape(lambda y: self.events(y, self.args), y).shape))
 
     @property
     def constrained(self) -> bool:
@@ -211,3 +205,20 @@ class ODEModel(eqx.Module):
                 f"{type(e).__name__}: {e}"
             ) from e
         check_vector_field_output(out, self.dim, self.name)
+
+
+def _count_surfaces(events: Callable, dim: int, args) -> int:
+    """Trace `events` once abstractly: how many surfaces it returns (a 1-D array)."""
+    y = jax.ShapeDtypeStruct((dim,), np.float64)
+    try:
+        out = jax.eval_shape(lambda y: events(y, args), y)
+    except Exception as e:  # the user's function failed to trace: say so plainly
+        raise ValueError(
+            f"`events` failed when called as events(y, args) with y of shape ({dim},): "
+            f"{type(e).__name__}: {e}"
+        ) from e
+    if getattr(out, "ndim", None) != 1:
+        raise ValueError(
+            f"`events` must return a 1-D array of surfaces; got shape {getattr(out, 'shape', out)}."
+        )
+    return int(out.shape[0])

@@ -1,3 +1,4 @@
+import jax
 import numpy as np
 import pytest
 
@@ -39,3 +40,18 @@ def test_sweep_with_a_factory_and_errors():
         bj.sweep(bj.models.driven_pendulum(), "beta", [1.0], PAPER_RANGES, 10)
     with pytest.raises(ValueError, match="`values`"):
         bj.sweep(bj.models.driven_pendulum(), "T", [], PAPER_RANGES, 10)
+
+
+@pytest.mark.parametrize(
+    "factory",
+    [
+        lambda v: bj.models.church_bell(Tmax=v),
+        lambda v: bj.models.driven_pendulum(T=v),
+        lambda v: bj.models.duffing_pendulum(f=v, omega=1.1),
+    ],
+)
+def test_models_from_separate_calls_trace_once(factory):
+    # Parameters are traced values, everything else static: two models that differ only
+    # in a parameter have one tree structure, so a sweep compiles the engine once.
+    a, b = factory(0.3), factory(0.4)
+    assert jax.tree_util.tree_structure(a) == jax.tree_util.tree_structure(b)

@@ -93,3 +93,16 @@ def test_model_construction_errors():
         bj.ODEModel(3, ("q", "p"))
     with pytest.raises(ValueError, match="`omega`"):
         bj.models.duffing_pendulum(omega=-1.0)
+
+
+def test_event_surfaces_are_checked_when_the_model_is_made():
+    f = lambda t, y, a: -y  # noqa: E731
+    reset = lambda y, j, a: y  # noqa: E731
+    with pytest.raises(ValueError, match="`events` must return a 1-D array"):
+        bj.ODEModel(f, ("x", "v"), events=lambda y, a: y[0], reset=reset)
+    with pytest.raises(ValueError, match="`events` failed"):
+        bj.ODEModel(f, ("x", "v"), events=lambda y, a: y @ jnp.ones(3), reset=reset)
+    two = bj.ODEModel(
+        f, ("x", "v"), events=lambda y, a: jnp.stack([1 - y[0], 1 + y[0]]), reset=reset
+    )
+    assert two.n_events == 2 and bj.ODEModel(f, ("x", "v")).n_events == 0

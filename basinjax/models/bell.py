@@ -40,6 +40,7 @@ counts, a period not found) gets a generated name such as "LC2". With
 `merge_mirrors=True`, 6 and 7 are reported together as "6/7", as the paper does.
 """
 
+import functools as ft
 import math
 
 import jax.numpy as jnp
@@ -150,6 +151,7 @@ def _per_swing(d):
     return tuple(v / d["period"] for v in d["events"])
 
 
+@ft.cache  # one tuple per configuration: equal models trace once (a sweep)
 def _templates(merge_mirrors: bool):
     six, seven = ("6/7", "6/7") if merge_mirrors else ("6", "7")
     return (

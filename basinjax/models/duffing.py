@@ -12,6 +12,7 @@ Sign convention: phi is the pendulum's angle from the hanging-down position,
 increasing counter-clockwise. A clockwise rotation is one in which phi decreases.
 """
 
+import functools as ft
 import math
 
 import jax.numpy as jnp
@@ -51,6 +52,7 @@ def _oscillating(d, period):
     return d["kind"] == "periodic" and d["period"] == period and not _pendulum_at_rest(d)
 
 
+@ft.cache  # one tuple per configuration: equal models trace once (a sweep)
 def _templates():
     """Table 1 of the paper. III and IV are the mirror pair of period-4 oscillations,
     told apart by the sign of the mean of sin(phi) over the stroboscopic samples (III:

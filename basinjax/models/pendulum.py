@@ -30,6 +30,12 @@ settle_tol 1e-4 and 1e-5; dt 0.1 is 1.4x faster than 0.05 and 2 s blocks 1.45x f
 than 1 s. `tests/test_convergence.py` checks that halving the step or the tolerance
 changes no probability by more than one standard error."""
 
+TEMPLATES = (
+    AttractorTemplate("FP", lambda d: d["kind"] == "fixed_point", "fixed point"),
+    AttractorTemplate("LC", lambda d: d["kind"] == "rotation", "rotation (limit cycle)"),
+)
+"""Module-level, so that models made by separate calls are equal and trace once."""
+
 PAPER_RANGES = {
     "theta": (-math.pi + math.asin(0.5), math.pi + math.asin(0.5)),
     "omega": (-10.0, 10.0),
@@ -53,16 +59,12 @@ def driven_pendulum(
         "T": jnp.asarray(float(T)),
         "K": jnp.asarray(float(K)),
     }
-    templates = (
-        AttractorTemplate("FP", lambda d: d["kind"] == "fixed_point", "fixed point"),
-        AttractorTemplate("LC", lambda d: d["kind"] == "rotation", "rotation (limit cycle)"),
-    )
     return ODEModel(
         vector_field,
         ("theta", "omega"),
         args=args,
         angles=("theta",),
-        templates=templates,
+        templates=TEMPLATES,
         settings=settings,
         name="driven_pendulum",
         labels={"theta": r"$\theta_0$", "omega": r"$\omega_0$"},
