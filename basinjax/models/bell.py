@@ -60,10 +60,15 @@ PAPER_RANGES = {
 
 SETTINGS = Settings(dt=0.01, sample_dt=1.0, max_blocks=1500, settle_tol=1e-4)
 """RK4 step 0.01 s against a bell period of ~2.7 s and a clapper period of ~2 s (halving
-it changes no label, `tests/test_bell.py`); one sample a second; up to 1500 s before a
-trial is `unresolved`. Settle tolerance 1e-4 rather than 1e-5: the switch of the
-motor's sgn(phi1') is not located within the step, so at high torque the impact
-states of a periodic orbit repeat only to ~1e-4 (measured at Tmax = 650)."""
+it changes no label, `tests/test_bell.py`). Doubling it was measured 1.4x faster with
+99.6% of the velocity reading's labels kept (n = 1000); it is not the default only
+because every bell figure in the docs was measured at 0.01. (In the energy reading a
+trial's choice between 6 and 7 on leaving the saddle 8 follows the integration error
+(66% kept at 0.02): there only the probabilities are comparable.) One sample a
+second; up to 1500 s before a trial is `unresolved`. Settle tolerance 1e-4 rather
+than 1e-5: the switch of the motor's sgn(phi1') is not located within the step, so at
+high torque the impact states of a periodic orbit repeat only to ~1e-4 (measured at
+Tmax = 650)."""
 
 
 def _parts(y, p):
