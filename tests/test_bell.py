@@ -209,3 +209,33 @@ def test_merge_mirrors_reports_6_and_7_together(velocity_run):
     first = velocity_run.attractor.values[velocity_run.label.values[:128]]
     expected = int(np.isin(first, ["6", "7"]).sum())
     assert int(merged["count"].sel(attractor="6/7")) == expected
+
+
+def test_gathering_the_crossing_lanes_changes_nothing():
+    # 512 lanes, 9 of them about to hit the bell: `step` resolves those 9 in a small
+    # batch; resolving the whole batch must give bit-for-bit the same result.
+    model = _conservative()
+    alpha = float(model.args["alpha"])
+    rng = np.random.default_rng(1)
+    L = 512
+    y = np.zeros((4, L))
+    y[0] = rng.uniform(-0.3, 0.3, L)
+    y[1] = y[0] + rng.uniform(-0.4, 0.4, L)
+    y[3] = rng.uniform(-3, 3, L)
+    near = rng.choice(L, 9, replace=False)
+    y[1, near], y[3, near] = y[0, near] - alpha + 1e-3, -2.0
+    vf = jax.vmap(model.vector_field, in_axes=(0, 1, None), out_axes=1)
+    f = lambda t, Y: vf(t, Y, model.args)  # noqa: E731
+    t, h = jnp.zeros(L), 0.01
+
+    def whole(Y):
+        k1 = f(t, Y)
+        Y1 = events._rk4(f, t, Y, h, k1)
+        g1 = jax.vmap(lambda y: model.events(y, model.args), in_axes=1, out_axes=1)(Y1)
+        return events._resolve(model, f, t, Y, Y1, k1, g1, h)
+
+    got = jax.jit(lambda Y: events.step(model, f, t, Y, h))(jnp.asarray(y))
+    want = jax.jit(whole)(jnp.asarray(y))
+    assert int(got[1].sum()) == 9
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
