@@ -211,9 +211,11 @@ def test_merge_mirrors_reports_6_and_7_together(velocity_run):
     assert int(merged["count"].sel(attractor="6/7")) == expected
 
 
-def test_gathering_the_crossing_lanes_changes_nothing():
-    # 512 lanes, 9 of them about to hit the bell: `step` resolves those 9 in a small
-    # batch; resolving the whole batch must give bit-for-bit the same result.
+@pytest.mark.parametrize("hitting", [9, 80])
+def test_gathering_the_crossing_lanes_changes_nothing(hitting):
+    # 512 lanes, some about to hit the bell: `step` resolves those in batches of 32
+    # (one batch for 9, three for 80); resolving the whole batch must give
+    # bit-for-bit the same result.
     model = _conservative()
     alpha = float(model.args["alpha"])
     rng = np.random.default_rng(1)
@@ -222,7 +224,7 @@ def test_gathering_the_crossing_lanes_changes_nothing():
     y[0] = rng.uniform(-0.3, 0.3, L)
     y[1] = y[0] + rng.uniform(-0.4, 0.4, L)
     y[3] = rng.uniform(-3, 3, L)
-    near = rng.choice(L, 9, replace=False)
+    near = rng.choice(L, hitting, replace=False)
     y[1, near], y[3, near] = y[0, near] - alpha + 1e-3, -2.0
     vf = jax.vmap(model.vector_field, in_axes=(0, 1, None), out_axes=1)
     f = lambda t, Y: vf(t, Y, model.args)  # noqa: E731
@@ -236,6 +238,6 @@ def test_gathering_the_crossing_lanes_changes_nothing():
 
     got = jax.jit(lambda Y: events.step(model, f, t, Y, h))(jnp.asarray(y))
     want = jax.jit(whole)(jnp.asarray(y))
-    assert int(got[1].sum()) == 9
+    assert int(got[1].sum()) == hitting
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
