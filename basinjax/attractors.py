@@ -27,7 +27,7 @@ def describe(
     `section`): its period, events per period and extremes replace the block-level ones.
     """
     lay = Layout.of(model)
-    E, D = lay.n_embed, lay.dim
+    E, D, A = lay.n_embed, lay.dim, len(model.angles)
     emb = model.embedded_names
     period = int(disc[0])
     desc: dict = {"period": period}
@@ -38,7 +38,6 @@ def describe(
         for key, v in (("min", mn), ("mean", mean), ("max", mx)):
             desc[key] = dict(zip(emb, v.tolist(), strict=True))
     else:
-        A = len(model.angles)
         lo, hi, rates = feats[:D], feats[D : 2 * D], feats[2 * D : 2 * D + A]
         if model.n_events:  # extremes of the states at the events, per surface hit
             sec = feats[2 * D + A :].reshape(model.n_events, 2, D)
@@ -46,7 +45,6 @@ def describe(
                 desc[key] = [dict(zip(model.names, r.tolist(), strict=True)) for r in sec[:, i]]
         desc["winding"] = {a: float(np.sign(disc[1 + j])) for j, a in enumerate(model.angles)}
         desc["winding_rate"] = dict(zip(model.angles, rates.tolist(), strict=True))
-    A = len(model.angles)
     if model.n_events:
         hit = disc[1 + A :]  # forced: events per P periods; autonomous: surface hit or not
         desc["events_hit"] = [int(v > 0) for v in hit]

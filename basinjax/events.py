@@ -153,7 +153,7 @@ def step(model, f, t, Y, h):
 
 
 def _cond(model, j, t, y, args, **kwargs):
-    return model.events(y, args)[j]
+    return _surface(model, y, j)  # diffrax's signature for an event condition
 
 
 def diffrax_block(model, solver, t0, y, duration: float, n: int):

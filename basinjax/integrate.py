@@ -173,14 +173,13 @@ def _record(lay: Layout, y0, y1, lo, hi, hits):
 def integrate_blocks(model: ODEModel, s: Settings, k, Y):
     """Integrate a batch of trials over their blocks `k`: (wrapped end states, records)."""
     lay = Layout.of(model)
-    duration, _ = block_steps(model, s)
+    duration, n = block_steps(model, s)
     t0 = _start_time(lay, duration, k)
     if s.solver is None:
         Y1, lo, hi, hits = _steps_batch_rk4(model, s, t0, Y)
     elif model.events is not None:  # the reference path of a hybrid model
         from .events import diffrax_block
 
-        duration, n = block_steps(model, s)
         one = lambda t, y: diffrax_block(model, s.solver, t, y, duration, n)  # noqa: E731
         t0 = jnp.broadcast_to(jnp.asarray(t0, Y.dtype), Y.shape[:1])
         Y1, lo, hi, hits = jax.vmap(one)(t0, Y)
@@ -247,9 +246,6 @@ def run_queue(
         count=jnp.zeros((), jnp.int32),
     )
 
-    def block(k, y):
-        return integrate_blocks(model, s, k, y)
-
     judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
 
     def refill(pool, qpos):
@@ -273,7 +269,7 @@ def run_queue(
     def body(c):
         pool, qpos, out = c
         pool, qpos = refill(pool, qpos)
-        y, rec = block(pool.k, pool.y)
+        y, rec = integrate_blocks(model, s, pool.k, pool.y)
         ring = jnp.concatenate([pool.ring[:, 1:], rec[:, None]], axis=1)
         k = pool.k + 1
         settled, feats, disc = judge(ring)

@@ -11,6 +11,7 @@ from typing import Any
 
 import equinox as eqx
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from .settings import Settings
@@ -156,8 +157,6 @@ class ODEModel(eqx.Module):
 
     def admissible(self, y, args=None):
         """Whether initial condition `y` is admissible (JAX, one state)."""
-        import jax.numpy as jnp
-
         args = self.args if args is None else args
         if self.constraint is not None:
             return jnp.asarray(self.constraint(y, args), bool)

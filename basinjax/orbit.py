@@ -40,10 +40,7 @@ def _trace(model: ODEModel, s: Settings, Y: Float[Array, "lane state"], steps: i
 
 
 def _wrapped(model: ODEModel, d: np.ndarray) -> np.ndarray:
-    d = d.copy()
-    for i in model.angle_index:
-        d[..., i] = np.mod(d[..., i] + np.pi, 2 * np.pi) - np.pi
-    return d
+    return np.asarray(identify._wrap_angles(integrate.Layout.of(model), d))
 
 
 def _analyse(model: ODEModel, s: Settings, y0, ys, hits, sv) -> dict:

@@ -211,10 +211,11 @@ def _orbit_columns(r: xr.Dataset) -> str:
 def table(ds: xr.Dataset) -> str:
     """A plain-text probability table of a result (with events per period and the
     period's duration where the model has them)."""
-    head = f"{'attractor':>12} {'kind':>12} {'P':>5}"
-    head += f" {'events/P':>9}" if "events" in ds else ""
-    head += f" {'T':>8}" if "period_time" in ds else ""
-    lines = [head + f" {'count':>8} {'probability':>12}  95% interval"]
+    orbit = (f" {'events/P':>9}" if "events" in ds else "") + (
+        f" {'T':>8}" if "period_time" in ds else ""
+    )
+    lead = f"{'attractor':>12} {'kind':>12} {'P':>5}"
+    lines = [f"{lead}{orbit} {'count':>8} {'probability':>12}  95% interval"]
     for a in ds.attractor.values:
         r = ds.sel(attractor=a)
         if int(r["count"]) == 0 and a in ("unresolved", "diverged"):
@@ -225,8 +226,8 @@ def table(ds: xr.Dataset) -> str:
             f"{float(r.probability):>12.4f}  [{float(r.ci_low):.4f}, {float(r.ci_high):.4f}]"
         )
     total, p_total = int(ds["count"].sum()), float(ds.probability.sum())
-    pad = len(head) - len(f"{'attractor':>12} {'kind':>12} {'P':>5}")
-    lines.append(f"{'total':>12} {'':>12} {'':>5}{'':>{pad}} {total:>8} {p_total:>12.4f}")
+    blank = " " * len(orbit)
+    lines.append(f"{'total':>12} {'':>12} {'':>5}{blank} {total:>8} {p_total:>12.4f}")
     return "\n".join(lines)
 
 

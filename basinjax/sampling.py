@@ -11,6 +11,11 @@ import jax.random as jr
 from jaxtyping import Array, Float, Int
 
 
+def _draw_one(base, i, low, high):
+    u = jr.uniform(jr.fold_in(base, i), low.shape, dtype=low.dtype)
+    return jnp.where(high > low, low + u * (high - low), low)
+
+
 @jax.jit
 def draw(
     seed: Int[Array, ""],
@@ -23,22 +28,12 @@ def draw(
     Coordinates with low == high are held fixed at that value exactly.
     """
     base = jr.key(jnp.asarray(seed, jnp.uint32))
-
-    def one(i):
-        u = jr.uniform(jr.fold_in(base, i), low.shape, dtype=low.dtype)
-        return jnp.where(high > low, low + u * (high - low), low)
-
-    return jax.vmap(one)(index)
+    return jax.vmap(lambda i: _draw_one(base, i, low, high))(index)
 
 
 MAX_ATTEMPTS = 10_000
 """Draws per trial before a constraint is declared unsatisfiable (an acceptance below
 ~1e-3 would make a run mostly rejection work anyway)."""
-
-
-def _draw_one(base, i, low, high):
-    u = jr.uniform(jr.fold_in(base, i), low.shape, dtype=low.dtype)
-    return jnp.where(high > low, low + u * (high - low), low)
 
 
 @eqx.filter_jit

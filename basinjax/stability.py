@@ -15,8 +15,7 @@ from .settings import Settings
 def resolve_settings(model: ODEModel, overrides: dict) -> Settings:
     """Defaults, then the model's settings, then the call's keyword arguments."""
     base = model.settings or Settings()
-    s = base.replace(**overrides) if overrides else base
-    return s
+    return base.replace(**overrides) if overrides else base
 
 
 def check_model(model) -> None:
@@ -24,7 +23,7 @@ def check_model(model) -> None:
         raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
 
 
-def _admissible_volume(model, seed, n, low, high) -> dict:
+def _admissible_volume(model, seed, low, high) -> dict:
     """Check the constraint can be met and estimate the admissible share of the box."""
     for size in (256, 16_384):  # a quick probe first, then a fixed sample (se ~1.5%)
         index = np.arange(size)
@@ -97,7 +96,7 @@ def basin_stability(
     constrained = model.constrained
     admissible = {}
     if constrained:
-        admissible = _admissible_volume(model, seed, n, low_j, high_j)
+        admissible = _admissible_volume(model, seed, low_j, high_j)
 
     def initial(index):
         if constrained:
