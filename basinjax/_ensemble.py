@@ -15,7 +15,7 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
-from . import attractors, identify, integrate, orbit
+from . import attractors, identify, integrate, linear, orbit
 from .model import ODEModel
 from .settings import Settings
 
@@ -77,7 +77,8 @@ class _Collector:
             np.zeros((K, n_disc), np.int32),
             np.zeros((), np.int32),
         )
-        self.tol = np.asarray(s.cluster_tol, dtype)
+        self.tol = tuple(np.asarray(v, dtype) for v in (s.cluster_tol, s.stat_z, s.settle_tol))
+        self.split = identify.regular_size(integrate.Layout.of(model))
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None
@@ -92,9 +93,10 @@ class _Collector:
         run of a model then waits for one compilation at a time, not two in a row."""
         feats = np.zeros((self.batch, self.table[0].shape[1]), self.table[0].dtype)
         disc = np.zeros((self.batch, self.table[1].shape[1]), np.int32)
-        args = (feats, disc, np.zeros(self.batch, bool), *self.table, self.tol)
+        args = (feats, disc, np.zeros(self.batch, bool), *self.table, *self.tol)
         args = jax.device_put(args, self.cpu)  # as `_group` passes them: same cache entry
-        self._compiling = executor.submit(lambda: identify.group.lower(*args).compile())
+        lower = lambda: identify.group.lower(*args, split=self.split).compile()  # noqa: E731
+        self._compiling = executor.submit(lower)
 
     def __call__(self, out) -> int:
         """Take a batch of finished trials (a `Finished`, or the same as numpy)."""
@@ -128,8 +130,8 @@ class _Collector:
         valid = np.pad(status == integrate.SETTLED, (0, pad))
         feats = np.pad(feats, ((0, pad), (0, 0)))
         disc = np.pad(disc, ((0, pad), (0, 0)))
-        args = jax.device_put((feats, disc, valid, *self.table, self.tol), self.cpu)
-        lab, *self.table = identify.group(*args)
+        args = jax.device_put((feats, disc, valid, *self.table, *self.tol), self.cpu)
+        lab, *self.table = identify.group(*args, split=self.split)
         return np.asarray(lab)[:c]
 
 
@@ -243,6 +245,35 @@ def _fill(y0_all, initial, Q, dtype):
     return y0_all
 
 
+def _same_orbit(model, s, descs: list[dict], orbits: list) -> list[int]:
+    """Per table entry, the first entry that is the same orbit (itself if none).
+
+    Hybrid models record one event state per surface and block, so two trials on an
+    orbit with two impacts on one side in quick succession can see different sets of
+    them and enter the table twice. With a Poincare section each entry's orbit is
+    refined by Newton onto the section: entries with the same period, the same events
+    per period and a refined state on the other's section points (to `period_tol`)
+    are one orbit."""
+    same = list(range(len(descs)))
+    if model.section is None:
+        return same
+    lay = integrate.Layout.of(model)
+    for k, d in enumerate(descs):
+        for j in range(k):
+            o, dj = orbits[j], descs[j]
+            if same[j] != j or not o or "section_states" not in o or "refined_state" not in d:
+                continue
+            if d["period"] != dj["period"] or d.get("events") != dj.get("events"):
+                continue
+            gap = np.asarray(
+                identify._wrap_angles(lay, o["section_states"] - np.array(d["refined_state"]))
+            )
+            if np.min(np.max(np.abs(gap), axis=1)) < s.period_tol:
+                same[k] = j
+                break
+    return same
+
+
 def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
     label, status = c.label, c.status
     n_used = int(np.asarray(c.table[2]))
@@ -260,7 +291,12 @@ def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
     descs = [
         attractors.describe(model, s, c.rep[k][1], c.rep[k][2], orbits[k]) for k in range(n_used)
     ]
-    names, index = attractors.name_table(model, descs)
+    if s.linear_stability:
+        descs = [linear.analyse(model, s, d, c.rep[k][3], orbits[k]) for k, d in enumerate(descs)]
+    same = _same_orbit(model, s, descs, orbits)
+    canon = [k for k in range(n_used) if same[k] == k]
+    names, canon_index = attractors.name_table(model, [descs[k] for k in canon])
+    index = np.array([canon_index[canon.index(same[k])] for k in range(n_used)], np.int64)
     n_att = len(names)
     all_names = names + [attractors.UNRESOLVED, attractors.DIVERGED]
     out_label = np.where(

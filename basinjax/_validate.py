@@ -43,6 +43,15 @@ def check_settings(s) -> None:
         check_positive_int(getattr(s, name), name)
     for name in ("max_blocks", "lanes", "chunk_size", "max_attractors"):
         check_positive_int(getattr(s, name), name)
+    for name in ("observe_blocks", "observe_batches", "lyapunov_blocks"):
+        check_positive_int(getattr(s, name), name)
+    check_positive_int(s.observe_after, "observe_after", minimum=0)
+    check_positive_float(s.stat_z, "stat_z")
+    if s.observe_batches < 4 or s.observe_batches % 2 or s.observe_blocks % s.observe_batches:
+        raise ValueError(
+            "`observe_batches` must be even, at least 4, and divide `observe_blocks`; got "
+            f"{s.observe_batches} batches of {s.observe_blocks} blocks."
+        )
     for name in (
         "dt",
         "sample_dt",

@@ -8,8 +8,11 @@ template defines the attractor); the rest get generated names such as `P2`, `R1+
 which trials were integrated.
 """
 
+import math
+
 import numpy as np
 
+from . import identify
 from .integrate import Layout
 from .model import ODEModel
 from .settings import Settings
@@ -29,6 +32,10 @@ def describe(
     lay = Layout.of(model)
     E, D, A = lay.n_embed, lay.dim, len(model.angles)
     emb = model.embedded_names
+    split = identify.regular_size(lay)
+    if int(disc[0]) == identify.IRREGULAR:
+        return _describe_irregular(model, feats[split:])
+    feats = feats[:split]
     period = int(disc[0])
     desc: dict = {"period": period}
     if lay.forced:
@@ -70,16 +77,50 @@ def describe(
     return desc
 
 
+def _describe_irregular(model: ODEModel, stats: np.ndarray) -> dict:
+    """An irregular entry: its statistics; `kind` is decided by `linear.analyse`."""
+    E, D = len(model.embedded_names), model.dim
+    mean, square = stats[:E], stats[E : 2 * E]
+    std = np.sqrt(np.maximum(square - mean**2, 0.0))
+    desc = {
+        "kind": "irregular",
+        "period": 0,
+        "winding": {a: 0.0 for a in model.angles},
+        "mean": dict(zip(model.embedded_names, mean.tolist(), strict=True)),
+        "std": dict(zip(model.embedded_names, std.tolist(), strict=True)),
+        "lo": dict(zip(model.names, [math.nan] * D, strict=True)),
+        "hi": dict(zip(model.names, [math.nan] * D, strict=True)),
+    }
+    if model.n_events:
+        desc["events_hit"] = [math.nan] * model.n_events
+        desc["events"] = [math.nan] * model.n_events
+    return desc
+
+
 def _base_name(desc: dict) -> str:
     kind, period = desc["kind"], desc["period"]
     if kind == "fixed_point":
         return "FP"
+    if kind == "chaotic":
+        return "C"
+    if kind == "quasiperiodic":
+        return "QP"
+    if kind == "irregular":  # undecided by its Lyapunov exponents
+        return "X"
     if kind == "rotation":
         sign = "+" if sum(desc["winding"].values()) > 0 else "-"
         return f"R{period or ''}{sign}"
     if kind == "periodic":
-        return f"P{period}"
+        return f"P{period}" if period else "Plong"
     return f"LC{period or ''}"
+
+
+def _order_key(desc: dict) -> tuple:
+    values = desc.get("mean", desc["lo"]) if desc["kind"] in _IRREGULAR_KINDS else desc["lo"]
+    return tuple(round(v, 3) for v in values.values())
+
+
+_IRREGULAR_KINDS = ("chaotic", "quasiperiodic", "irregular")
 
 
 def name_table(model: ODEModel, descs: list[dict]) -> tuple[list[str], np.ndarray]:
@@ -102,7 +143,7 @@ def name_table(model: ODEModel, descs: list[dict]) -> tuple[list[str], np.ndarra
             generated.setdefault(_base_name(d), []).append(i)
     for base, members in generated.items():
         # Order same-base entries by their mean features: stable across runs.
-        members.sort(key=lambda i: tuple(round(v, 3) for v in descs[i]["lo"].values()))
+        members.sort(key=lambda i: _order_key(descs[i]))
         for j, i in enumerate(members):
             assigned[i] = base if len(members) == 1 else f"{base}{chr(ord('a') + j)}"
     names = template_names + sorted({a for a in assigned if a not in template_names})

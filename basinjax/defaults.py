@@ -76,6 +76,60 @@ REST_TOL = 1e-3
 """An angle whose cos/sin vary by less than this over the orbit is "at rest"; used by
 templates such as the Duffing-pendulum's solution I (pendulum hanging still)."""
 
+# --- irregular attractors (chaotic, quasi-periodic) ------------------------------------
+
+OBSERVE_AFTER = 600
+"""Blocks before a trial that has not settled is observed for irregular motion. The
+Duffing-pendulum cases' slowest regular trials settle within ~600 periods (light
+pendulum damping): starting later keeps a slow transient from being taken for chaos.
+The convergence test (`tests/test_chaos.py`) checks that the shares do not move
+when it is doubled."""
+
+OBSERVE_BLOCKS = 800
+"""Length of one observation span, in blocks. Long enough that the mean and mean
+square of a chaotic attractor's samples (correlation times of a few blocks for the
+test systems) have standard errors of a few percent of their spread; a trial may
+need up to (MAX_BLOCKS - OBSERVE_AFTER) / OBSERVE_BLOCKS = 3 spans to pass."""
+
+OBSERVE_BATCHES = 16
+"""Batches of a span (batch means give the standard errors: 15 degrees of freedom,
+so an estimated error is within ~30% of the true one)."""
+
+STAT_Z = 6.0
+"""Standard errors within which two irregular trials' statistics must agree to share
+an attractor (and the two halves of a span to count as stationary). Large, because
+the errors are themselves estimated from 16 batches and some 10-20 statistics are
+compared at once: at 6, a false split of one attractor needs a ~1-in-10^5 event even
+when an error is underestimated by 30%; distinct attractors (mirror images included)
+differ by tens of errors."""
+
+LYAPUNOV_BLOCKS = 2000
+"""Blocks over which the Lyapunov exponents of an irregular attractor are averaged
+(tangent vectors through the integrator's own steps, re-orthonormalised each block).
+At 2000 the Lorenz exponent (r = 28, 1 time unit a block) has a standard error of
+~0.005, half the published precision."""
+
+LYAPUNOV_BATCHES = 20
+"""Batches of the Lyapunov average: its standard error comes from their spread."""
+
+LYAPUNOV_ZERO_TOL = 5e-3
+"""A Lyapunov exponent (per model time unit) within this of 0, beyond its own
+standard errors, counts as zero: a torus (quasi-periodic) rather than chaos. Finite-
+time exponents of a torus decay like 1/T, ~1e-4 at the default averaging time."""
+
+LYAPUNOV_Z = 4.0
+"""Standard errors beyond which an exponent counts as non-zero."""
+
+# --- linear stability ---------------------------------------------------------------------
+
+NEWTON_TOL = 1e-11
+"""Residual at which Newton's method on a fixed point or periodic orbit stops (the
+attractors' representatives are within `settle_tol` of the orbit to begin with)."""
+
+NEWTON_ITERATIONS = 30
+"""Newton steps before `refine_orbit` gives up (it converges in ~3-6 from a settled
+trial; a guess farther off may need more, or may not converge)."""
+
 ORBIT_BLOCKS = 96
 """Blocks over which an attractor of an autonomous model with a Poincare `section` is
 traced, step by step, to find its period and events per period (`basinjax.orbit`):

@@ -17,24 +17,47 @@ records (see `integrate`):
   rotate are compared by direction instead). Features: the extremes, plus each
   angle's mean rotation rate.
 
-Discrete features (period; turns per period of each angle, or its rotation direction)
-must match exactly, continuous ones to `cluster_tol`, for two trials to share an
-attractor. `group` assigns labels chunk by chunk against a growing table whose first
-entry for an attractor is the first trial found on it.
+- **irregular** trials (chaotic or quasi-periodic, or periodic beyond `max_period`):
+  a bounded trial that has not settled after `observe_after` blocks is observed over
+  spans of `observe_blocks` blocks, split into `observe_batches` batches. At the end
+  of a span it is *irregular* when its statistics are stationary (the batch means of
+  the two halves of the span agree to `stat_z` standard errors) and it is not
+  converging (its recurrence residual did not halve over the span); otherwise the
+  next span starts afresh, up to `max_blocks`. Its features are the mean and mean
+  square of each embedded coordinate, with their standard errors from the batch
+  means (`observe`).
+
+Discrete features (period, -1 for irregular; turns per period of each angle, or its
+rotation direction) must match exactly, continuous ones to `cluster_tol`, for two
+trials to share an attractor; the statistics of irregular trials to `stat_z`
+combined standard errors: no distance to tune per model. `group` assigns labels chunk
+by chunk against a growing table whose first entry for an attractor is the first
+trial found on it.
 """
+
+import functools as ft
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
 
 from .settings import Settings
 
+IRREGULAR = -1  # disc[0] (the period) of an irregular trial
+
+
+def regular_size(lay) -> int:
+    """Continuous features of a settled (regular) trial."""
+    E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
+    return 3 * E + 2 * D if lay.forced else 2 * D + A + 2 * V * D
+
 
 def feature_sizes(lay) -> tuple[int, int]:
-    """(continuous, discrete) feature counts for a model layout."""
-    E, D, A, V = lay.n_embed, lay.dim, len(lay.angles), lay.n_events
-    if lay.forced:
-        return 3 * E + 2 * D, 1 + A + V
-    return 2 * D + A + 2 * V * D, 1 + A + V
+    """(continuous, discrete) feature counts: regular features, then 4 statistics of
+    each embedded coordinate for irregular trials (mean, mean square, their errors)."""
+    return regular_size(lay) + 4 * lay.n_embed, 1 + len(lay.angles) + lay.n_events
 
 
 def _split(lay, ring):
@@ -95,7 +118,10 @@ def _angle_mask(lay, rotating):
 
 
 def judge(lay, s: Settings, ring):
-    """(settled, features, discrete features) of one trial from its ring buffer."""
+    """(settled, features, discrete features, residual) of one trial from its ring.
+
+    `residual` is what the settle test compares with `settle_tol` (the smallest
+    recurrence error over the periods tried); `observe` watches it for convergence."""
     if lay.forced:
         return _judge_forced(lay, s, ring)
     return _judge_autonomous(lay, s, ring)
@@ -126,7 +152,7 @@ def _judge_forced(lay, s: Settings, ring):
     )
     events = jnp.sum(jnp.where(last, hits, 0.0), axis=0)  # per P periods
     disc = jnp.concatenate([period[None], turns.astype(jnp.int32), events.astype(jnp.int32)])
-    return settled, feats, disc.astype(jnp.int32)
+    return settled, feats, disc.astype(jnp.int32), jnp.min(errors)
 
 
 def _judge_autonomous(lay, s: Settings, ring):
@@ -156,8 +182,12 @@ def _judge_autonomous(lay, s: Settings, ring):
         recurs, sec_feats = _section_test(lay, s, _sections(lay, ring), hits, h)
         diff = jnp.where(impacting, 0.0, diff)
         consistent = consistent & recurs
-    settled = jnp.all(jnp.where(skip, 0.0, diff) < s.settle_tol) & consistent
-    rate = (turn1 + turn2) / (W * s.sample_dt)
+    residual = jnp.max(jnp.where(skip, 0.0, diff))
+    settled = (residual < s.settle_tol) & consistent
+    # The mean rate of an angle that does not rotate is its net displacement over the
+    # window: it depends on the phase at which the window cuts the orbit, so it is
+    # no feature (kept, it split one bell orbit into ~20 table entries).
+    rate = jnp.where(rotating, (turn1 + turn2) / (W * s.sample_dt), 0.0)
     ignore = skip | impacting  # extremes are imprecise with events (see above)
     parts = [
         jnp.where(ignore, 0.0, jnp.minimum(lo1, lo2)),
@@ -168,31 +198,100 @@ def _judge_autonomous(lay, s: Settings, ring):
         parts.append(sec_feats.ravel())
     feats = jnp.concatenate(parts)
     disc = jnp.concatenate([jnp.zeros((1,), jnp.int32), direction, hit1.astype(jnp.int32)])
-    return settled, feats, disc
+    return settled, feats, disc, residual
 
 
-def _match(feats, disc, t_feats, t_disc, tol):
-    """(trial, entry) matrix: same discrete features and continuous ones within tol."""
+class Accumulator(NamedTuple):
+    """Per-trial sums over the current observation span (see `observe`)."""
+
+    s1: Float[Array, "batch embed"]  # sum of the embedded samples, per batch
+    s2: Float[Array, "batch embed"]  # sum of their squares, per batch
+    residual0: Float[Array, ""]  # the settle residual when the span began
+
+
+def empty_accumulator(lay, s: Settings, dtype) -> Accumulator:
+    """A fresh accumulator, as numpy (no eager JAX compilation)."""
+    B, E = s.observe_batches, lay.n_embed
+    return Accumulator(np.zeros((B, E), dtype), np.zeros((B, E), dtype), np.asarray(np.inf, dtype))
+
+
+def _batch_stats(x):
+    """Mean and standard error of the mean from batch means x (batch, feature)."""
+    B = x.shape[0]
+    mean = jnp.mean(x, axis=0)
+    return mean, jnp.std(x, axis=0, ddof=1) / jnp.sqrt(B)
+
+
+def observe(lay, s: Settings, acc: Accumulator, k, sample, residual):
+    """Add one block's embedded `sample` to the span; judge the span when it ends.
+
+    `k`: blocks integrated so far (this one included). Returns `(acc, irregular,
+    features)`: `irregular` only at the last block of a span whose statistics are
+    stationary and whose residual did not halve; `features` are the mean and mean
+    square of each embedded coordinate, then their standard errors.
+    """
+    B, M = s.observe_batches, s.observe_blocks
+    j = k - 1 - s.observe_after  # position in the spans (negative: before the first)
+    pos = jnp.mod(j, M)
+    start, end = (j >= 0) & (pos == 0), (j >= 0) & (pos == M - 1)
+    batch = jax.nn.one_hot(pos // (M // B), B, dtype=sample.dtype)[:, None]
+    keep = jnp.where(start, 0.0, 1.0)
+    acc = Accumulator(
+        s1=acc.s1 * keep + batch * sample[None, :],
+        s2=acc.s2 * keep + batch * sample[None, :] ** 2,
+        residual0=jnp.where(start, residual, acc.residual0),
+    )
+    per = M // B
+    mu1, mu2 = acc.s1 / per, acc.s2 / per
+    (m1, e1), (m2, e2) = _batch_stats(mu1), _batch_stats(mu2)
+    half = B // 2
+    stationary = jnp.asarray(True)
+    for mu in (mu1, mu2):
+        (a, ea), (b, eb) = _batch_stats(mu[:half]), _batch_stats(mu[half:])
+        gap = jnp.abs(a - b) - s.stat_z * jnp.sqrt(ea**2 + eb**2) - s.settle_tol
+        stationary = stationary & jnp.all(gap <= 0)
+    contracting = residual < 0.5 * acc.residual0
+    irregular = end & stationary & ~contracting & jnp.isfinite(residual)
+    return acc, irregular, jnp.concatenate([m1, m2, e1, e2])
+
+
+def _match(feats, disc, t_feats, t_disc, tol, z, floor, split: int):
+    """(trial, entry) matrix: same discrete features and continuous ones within tol;
+    for irregular trials, statistics within `z` combined standard errors."""
     same = jnp.all(disc[:, None, :] == t_disc[None, :, :], axis=-1)
-    close = jnp.all(jnp.abs(feats[:, None, :] - t_feats[None, :, :]) <= tol, axis=-1)
-    return same & close
+    reg, t_reg = feats[:, :split], t_feats[:, :split]
+    close = jnp.all(jnp.abs(reg[:, None, :] - t_reg[None, :, :]) <= tol, axis=-1)
+    st, t_st = feats[:, split:], t_feats[:, split:]
+    E = st.shape[1] // 4
+    value, err = st[:, : 2 * E], st[:, 2 * E :]
+    t_value, t_err = t_st[:, : 2 * E], t_st[:, 2 * E :]
+    allowed = z * jnp.sqrt(err[:, None, :] ** 2 + t_err[None, :, :] ** 2) + floor
+    alike = jnp.all(jnp.abs(value[:, None, :] - t_value[None, :, :]) <= allowed, axis=-1)
+    irregular = (disc[:, 0] == IRREGULAR)[:, None]
+    return same & jnp.where(irregular, alike, close)
 
 
-@jax.jit
-def group(feats, disc, valid, table_feats, table_disc, n_used, tol):
+@ft.partial(jax.jit, static_argnames="split")
+def group(feats, disc, valid, table_feats, table_disc, n_used, tol, z, floor, *, split: int):
     """Label trials against the attractor table, adding entries for new attractors.
 
     **Arguments:**
 
     - `feats`, `disc`: features of a batch of trials; `valid`: which have settled.
     - `table_feats`, `table_disc`, `n_used`: the table so far (fixed capacity K).
+    - `tol`: `cluster_tol`; `z`, `floor`: `stat_z` and `settle_tol` (statistics of
+        irregular trials); `split`: where the statistics begin in `feats`.
 
     **Returns:** `(labels, table_feats, table_disc, n_used)`; label -1 for trials not
     valid, or beyond the table's capacity.
     """
     K = table_feats.shape[0]
     used = jnp.arange(K) < n_used
-    m = _match(feats, disc, table_feats, table_disc, tol) & used[None, :] & valid[:, None]
+    m = (
+        _match(feats, disc, table_feats, table_disc, tol, z, floor, split)
+        & used[None, :]
+        & valid[:, None]
+    )
     labels = jnp.where(jnp.any(m, axis=1), jnp.argmax(m, axis=1), -1)
 
     def cond(c):
@@ -203,7 +302,7 @@ def group(feats, disc, valid, table_feats, table_disc, n_used, tol):
         labels, tf, td, n = c
         j = jnp.argmax(valid & (labels < 0))
         tf, td = tf.at[n].set(feats[j]), td.at[n].set(disc[j])
-        new = _match(feats, disc, tf[n][None], td[n][None], tol)[:, 0]
+        new = _match(feats, disc, tf[n][None], td[n][None], tol, z, floor, split)[:, 0]
         labels = jnp.where(valid & (labels < 0) & new, n, labels)
         labels = labels.at[j].set(n)  # a NaN-free rep always matches itself
         return labels, tf, td, n + 1

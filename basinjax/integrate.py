@@ -66,12 +66,14 @@ class Layout(eqx.Module):
 
 
 class Pool(NamedTuple):
-    """Trials in flight: global trial index (-1: idle lane), state, block count, ring."""
+    """Trials in flight: global trial index (-1: idle lane), state, block count, ring,
+    and the statistics of the current observation span (`identify.observe`)."""
 
     idx: Int[Array, " lane"]
     y: Float[Array, "lane state"]
     k: Int[Array, " lane"]
     ring: Float[Array, "lane window record"]
+    acc: identify.Accumulator
 
 
 class Finished(NamedTuple):
@@ -201,11 +203,13 @@ def empty_pool(model: ODEModel, s: Settings, dtype) -> Pool:
     lay = Layout.of(model)
     L = s.lanes
     # numpy, not jnp: eager jnp calls would each compile a small XLA program.
+    one = identify.empty_accumulator(lay, s, dtype)
     return Pool(
         idx=np.full((L,), -1, dtype=np.int32),
         y=np.zeros((L, lay.dim), dtype),
         k=np.zeros((L,), np.int32),
         ring=np.full((L, s.window, lay.n_record), np.nan, dtype),
+        acc=identify.Accumulator(*(np.broadcast_to(a, (L, *a.shape)).copy() for a in one)),
     )
 
 
@@ -247,6 +251,7 @@ def run_queue(
     )
 
     judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
+    observe = jax.vmap(lambda *a: identify.observe(lay, s, *a))
 
     def refill(pool, qpos):
         free = pool.idx < 0
@@ -259,6 +264,7 @@ def run_queue(
             y=jnp.where(take[:, None], queue_y0[src], pool.y),
             k=jnp.where(take, 0, pool.k),
             ring=jnp.where(take[:, None, None], jnp.nan, pool.ring),
+            acc=pool.acc,  # reset by `observe` when a trial's first span begins
         )
         return pool, qpos + jnp.sum(take, dtype=jnp.int32)
 
@@ -272,12 +278,21 @@ def run_queue(
         y, rec = integrate_blocks(model, s, pool.k, pool.y)
         ring = jnp.concatenate([pool.ring[:, 1:], rec[:, None]], axis=1)
         k = pool.k + 1
-        settled, feats, disc = judge(ring)
+        settled, feats, disc, residual = judge(ring)
+        acc, irregular, stats = observe(pool.acc, k, rec[:, : lay.n_embed], residual)
         active = pool.idx >= 0
         diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
         settled = settled & (k >= s.min_blocks) & ~diverged
+        irregular = irregular & ~settled & ~diverged
         timeout = k >= s.max_blocks
-        done = active & (settled | diverged | timeout)
+        done = active & (settled | irregular | diverged | timeout)
+        # One feature vector for both kinds: regular features, then the statistics.
+        regular = jnp.concatenate([feats, jnp.full_like(stats, jnp.nan)], axis=1)
+        chaotic = jnp.concatenate([jnp.full_like(feats, jnp.nan), stats], axis=1)
+        feats = jnp.where(irregular[:, None], chaotic, regular)
+        irregular_disc = jnp.zeros_like(disc).at[:, 0].set(identify.IRREGULAR)
+        disc = jnp.where(irregular[:, None], irregular_disc, disc)
+        settled = settled | irregular
         status = jnp.where(diverged, DIVERGED, jnp.where(settled, SETTLED, UNRESOLVED))
         pos = jnp.where(done, out.count + jnp.cumsum(done, dtype=jnp.int32) - 1, slots)
         out = Finished(
@@ -289,7 +304,7 @@ def run_queue(
             final=out.final.at[pos].set(y, mode="drop"),
             count=out.count + jnp.sum(done, dtype=jnp.int32),
         )
-        pool = Pool(idx=jnp.where(done, -1, pool.idx), y=y, k=k, ring=ring)
+        pool = Pool(idx=jnp.where(done, -1, pool.idx), y=y, k=k, ring=ring, acc=acc)
         return pool, qpos, out
 
     pool, _, out = jax.lax.while_loop(cond, body, (pool, jnp.zeros((), jnp.int32), out))

@@ -64,6 +64,8 @@ def _analyse(model: ODEModel, s: Settings, y0, ys, hits, sv) -> dict:
             return {
                 "period": p,
                 "period_time": float(t_ret[-1] - t_ret[-1 - p]),
+                "section_state": y_ret[-1],
+                "section_states": y_ret[-p:],
                 "events": per_return[-p:].sum(axis=0).astype(float).tolist(),
                 "lo": dict(zip(model.names, ys[span].min(axis=0).tolist(), strict=True)),
                 "hi": dict(zip(model.names, ys[span].max(axis=0).tolist(), strict=True)),

@@ -143,6 +143,7 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
             np.array([np.nan if d is None else d.get("period_time", np.nan) for d in out.descs]),
             {"long_name": "period of the orbit in model time units (NaN: unknown)"},
         )
+    data.update(_stability_vars(model, out))
     for a, w in winding.items():
         data[f"winding_{a}"] = (
             "attractor",
@@ -150,6 +151,52 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
             {"long_name": f"turns of {a} per forcing period (autonomous: direction)"},
         )
     return data
+
+
+def _padded(rows: list, width: int) -> np.ndarray:
+    out = np.full((len(rows), width), complex(np.nan, np.nan))
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def _stability_vars(model: ODEModel, out: Outcome) -> dict:
+    """Per attractor: Lyapunov exponent, multipliers, eigenvalues, stability flag."""
+    descs = [d or {} for d in out.descs]
+    get = lambda key: np.array([float(d.get(key, np.nan)) for d in descs])  # noqa: E731
+    D = model.dim
+    mult = _padded([d.get("multipliers", []) for d in descs], D)
+    eig = _padded([d.get("eigenvalues", []) for d in descs], D)
+    mode = ("attractor", "mode")
+    return {
+        "lyapunov_max": (
+            "attractor",
+            get("lyapunov_max"),
+            {"long_name": "largest Lyapunov exponent per time unit (from the multipliers "
+             "or eigenvalues for regular attractors)"},
+        ),
+        "lyapunov_error": (
+            "attractor",
+            get("lyapunov_error"),
+            {"long_name": "standard error of lyapunov_max (NaN: from the linearisation)"},
+        ),
+        "multiplier_max": (
+            "attractor",
+            np.fmax.reduce(np.abs(mult), axis=1),
+            {"long_name": "largest modulus of the Floquet multipliers (NaN: none)"},
+        ),
+        "multiplier_real": (mode, mult.real, {"long_name": "Floquet multipliers, real part"}),
+        "multiplier_imag": (mode, mult.imag, {"long_name": "Floquet multipliers, imaginary part"}),
+        "eigenvalue_real": (mode, eig.real, {"long_name": "Jacobian eigenvalues (fixed "
+                            "points of autonomous models), real part"}),
+        "eigenvalue_imag": (mode, eig.imag, {"long_name": "Jacobian eigenvalues, imaginary part"}),
+        "stable": (
+            "attractor",
+            get("stable"),
+            {"long_name": "1: linearly stable; 0: a saddle (trials only shadowed it); "
+             "NaN: undefined (chaotic, quasi-periodic) or not analysed"},
+        ),
+    }  # fmt: skip
 
 
 def build(
@@ -208,26 +255,39 @@ def _orbit_columns(r: xr.Dataset) -> str:
     return out
 
 
+def _stability_columns(r: xr.Dataset) -> str:
+    """Linear stability ("stable", "saddle", "-") and the largest Lyapunov exponent."""
+    if "stable" not in r:
+        return ""
+    flag = float(r["stable"])
+    text = "-" if math.isnan(flag) else ("stable" if flag else "saddle")
+    lam = float(r["lyapunov_max"])
+    return f" {text:>7} {'-' if math.isnan(lam) else f'{lam:+.4f}':>8}"
+
+
 def table(ds: xr.Dataset) -> str:
     """A plain-text probability table of a result (with events per period and the
-    period's duration where the model has them)."""
+    period's duration where the model has them, and each attractor's linear stability
+    and largest Lyapunov exponent)."""
     orbit = (f" {'events/P':>9}" if "events" in ds else "") + (
         f" {'T':>8}" if "period_time" in ds else ""
     )
-    lead = f"{'attractor':>12} {'kind':>12} {'P':>5}"
+    orbit += f" {'linear':>7} {'lyap_max':>8}" if "stable" in ds else ""
+    lead = f"{'attractor':>12} {'kind':>13} {'P':>5}"
     lines = [f"{lead}{orbit} {'count':>8} {'probability':>12}  95% interval"]
     for a in ds.attractor.values:
         r = ds.sel(attractor=a)
         if int(r["count"]) == 0 and a in ("unresolved", "diverged"):
             continue
         lines.append(
-            f"{a:>12} {str(r.kind.values):>12} {int(r.period):>5}{_orbit_columns(r)} "
+            f"{a:>12} {str(r.kind.values):>13} {int(r.period):>5}{_orbit_columns(r)}"
+            f"{_stability_columns(r)} "
             f"{int(r['count']):>8} "
             f"{float(r.probability):>12.4f}  [{float(r.ci_low):.4f}, {float(r.ci_high):.4f}]"
         )
     total, p_total = int(ds["count"].sum()), float(ds.probability.sum())
     blank = " " * len(orbit)
-    lines.append(f"{'total':>12} {'':>12} {'':>5}{blank} {total:>8} {p_total:>12.4f}")
+    lines.append(f"{'total':>12} {'':>13} {'':>5}{blank} {total:>8} {p_total:>12.4f}")
     return "\n".join(lines)
 
 

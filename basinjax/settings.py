@@ -26,6 +26,12 @@ class Settings:
     - `settle_tol`, `period_tol`, `cluster_tol`, `rest_tol`: tolerances of settling,
         period, grouping and rest.
     - `divergence_bound`: beyond it a trial is `diverged`.
+    - `observe_after`, `observe_blocks`, `observe_batches`, `stat_z`: when and how
+        long a trial that has not settled is observed for irregular (chaotic or
+        quasi-periodic) motion, and how its statistics are compared.
+    - `lyapunov_blocks`: blocks over which an irregular attractor's Lyapunov
+        exponents are averaged; `linear_stability`: analyse each attractor found
+        (kind of irregular ones, multipliers, exponents; `basinjax.linear`).
     - `lanes`, `chunk_size`, `max_attractors`: batch shape and attractor table size.
     - `workers`: concurrent lane pools; `None`: one per CPU core (CPU), one per device.
     - `solver`: `None` for basinjax's fixed-step RK4, or any explicit
@@ -45,6 +51,12 @@ class Settings:
     cluster_tol: float = defaults.CLUSTER_TOL
     rest_tol: float = defaults.REST_TOL
     divergence_bound: float = defaults.DIVERGENCE_BOUND
+    observe_after: int = defaults.OBSERVE_AFTER
+    observe_blocks: int = defaults.OBSERVE_BLOCKS
+    observe_batches: int = defaults.OBSERVE_BATCHES
+    stat_z: float = defaults.STAT_Z
+    lyapunov_blocks: int = defaults.LYAPUNOV_BLOCKS
+    linear_stability: bool = True
     lanes: int = defaults.LANES
     chunk_size: int = defaults.CHUNK_SIZE
     max_attractors: int = defaults.MAX_ATTRACTORS
@@ -73,5 +85,7 @@ class Settings:
                 value = "RK4 (basinjax)" if value is None else type(value).__name__
             elif value is None:
                 value = "auto"
+            elif isinstance(value, bool):
+                value = int(value)  # netCDF has no boolean attributes
             out[f"setting_{f.name}"] = value
         return out

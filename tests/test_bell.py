@@ -241,3 +241,50 @@ def test_gathering_the_crossing_lanes_changes_nothing(hitting):
     assert int(got[1].sum()) == hitting
     for a, b in zip(got, want, strict=True):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+
+
+def _without_templates(m):
+    return bj.ODEModel(
+        m.vector_field, m.names, args=m.args, angles=m.angles, events=m.events,
+        reset=m.reset, constraint=m.constraint, section=m.section, settings=m.settings,
+    )  # fmt: skip
+
+
+def test_regimes_are_stable_under_the_velocity_reading(velocity_run):
+    for a in ("6", "7", "8"):
+        r = velocity_run.sel(attractor=a)
+        assert float(r.stable) == 1.0 and float(r.multiplier_max) < 1, a
+
+
+@pytest.mark.parametrize(
+    "restitution, lr, n, count",
+    [("velocity", -0.075, 300, 3), ("energy", -0.075, 200, 2), ("velocity", 0.15, 100, 1)],
+)
+def test_without_templates_one_entry_per_orbit(restitution, lr, n, count):
+    model = _without_templates(bj.models.church_bell(lr=lr, restitution=restitution))
+    res = bj.basin_stability(model, bell.PAPER_RANGES, n, seed=2, progress=False)
+    found = [a for a in res.attractor.values if a not in ("unresolved", "diverged")]
+    assert len(found) == count, found
+    if restitution == "energy":  # 6 and 7: one impact per swing, on one side each
+        got = sorted(tuple(res.events.sel(attractor=a).values) for a in found)
+        assert got == [(0, 1), (1, 0)]
+        assert np.all(res.stable.sel(attractor=found).values == 1.0)
+
+
+def test_regime_8_is_a_saddle_under_the_energy_reading(velocity_run):
+    # Regime 8 of the velocity reading (e = k), carried over to the energy reading
+    # (e = sqrt k) by Newton's method in five steps of e.
+    from basinjax import floquet, orbit
+
+    vel = bj.models.church_bell(restitution="velocity")
+    rep = velocity_run.representative.sel(attractor="8").values
+    (traced,) = orbit.characterise(vel, vel.settings, rep[None])
+    y, T = traced["section_state"], traced["period_time"]
+    for e in np.linspace(0.05, math.sqrt(0.05), 5)[1:]:
+        o = floquet.refine_orbit(vel.with_args(e=jnp.asarray(e)), y, 1, time=T)
+        assert o.converged
+        y, T = o.state, o.period_time
+    assert not o.stable and o.multiplier_max > 1.1  # measured independently: ~1.3
+    # Still regime 8: one impact on each side per swing (the refined state is on the
+    # section, and the orbit's period is that of the velocity reading's within 0.1%).
+    assert abs(T - traced["period_time"]) < 3e-3 * T

@@ -1,5 +1,6 @@
 """The paper's numbers for the Duffing oscillator with pendulum (Section 3, Table 1)."""
 
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -116,3 +117,44 @@ def test_case2_mirror_pairs_are_mirror_images(case2):
     np.testing.assert_allclose(
         hi.sel(attractor="V", state="x"), hi.sel(attractor="VI", state="x"), atol=tol
     )
+
+
+def _without_templates(model):
+    return bj.ODEModel(
+        model.vector_field, model.names, args=model.args, period=model.period,
+        angles=model.angles, settings=model.settings,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("case, count", [(1, 2), (2, 6)])
+def test_without_templates_the_same_attractors_are_found(case, count):
+    model = _without_templates(bj.models.duffing_pendulum(**CASES[case]))
+    res = bj.basin_stability(model, PAPER_RANGES, 600, seed=3, progress=False)
+    found = [a for a in res.attractor.values if a not in ("unresolved", "diverged")]
+    assert len(found) == count, found
+
+
+@pytest.mark.parametrize("fixture", ["case1", "case2"])
+def test_every_attractor_of_the_paper_is_regular_and_stable(fixture, request):
+    res = request.getfixturevalue(fixture)
+    for a in _found(res):
+        r = res.sel(attractor=a)
+        assert str(r.kind.values) in ("periodic", "rotation"), a
+        assert float(r.stable) == 1.0 and float(r.multiplier_max) < 1, a
+
+
+def test_case1_multipliers_agree_with_a_finite_difference_monodromy(case1):
+    from basinjax import floquet, integrate
+
+    model = bj.models.duffing_pendulum(**CASES[1])
+    s = model.settings or bj.Settings()
+    orbit = floquet.refine_orbit(model, case1.representative.sel(attractor="I").values, 1)
+    assert orbit.converged
+    one = lambda y: np.asarray(integrate.integrate_block(model, s, 0, jnp.asarray(y))[0])  # noqa: E731
+    eps, y = 1e-6, orbit.state
+    # Central differences of the one-period map (angles unwrapped: no wrap near y).
+    M = np.stack([(one(y + eps * e) - one(y - eps * e)) / (2 * eps) for e in np.eye(4)], axis=1)
+    want = np.sort_complex(np.linalg.eigvals(M))
+    np.testing.assert_allclose(np.sort_complex(orbit.multipliers), want, atol=1e-6)
+    got = case1.sel(attractor="I")
+    np.testing.assert_allclose(float(got.multiplier_max), np.abs(want).max(), atol=1e-6)

@@ -1,0 +1,258 @@
+"""Fixed points and periodic orbits refined by Newton's method, with their stability.
+
+Everything is differentiated through the engine's own integrator (RK4 with fixed
+steps; located impacts and resets for hybrid models, so the monodromy matrix carries
+the saltation matrices), with `jax.jacfwd`:
+
+- **fixed points** of autonomous models: Newton on f(y) = 0; the eigenvalues of the
+  Jacobian df/dy at the root;
+- **periodic orbits of forced models**: Newton on the stroboscopic map over P forcing
+  periods, F(y) = Phi_P(y) - y (angles compared modulo 2 pi, so rotations are
+  periodic); the Floquet multipliers are the eigenvalues of dPhi_P/dy;
+- **periodic orbits of autonomous models**: Newton on (y, T) with
+  Phi_T(y) - y = 0 and a phase condition: the model's Poincare `section`(y) = 0
+  where it has one, otherwise (y - y_guess) . f(y_guess) = 0. Phi_T integrates the
+  time-rescaled field T f over [0, 1] in ceil(T / dt) steps, so T is a smooth
+  unknown. The multiplier closest to 1 (along the flow) is removed.
+
+An orbit with a multiplier (or a fixed point with an eigenvalue) outside the unit
+circle (right half plane) is a saddle: trials that end there have only shadowed it.
+"""
+
+import dataclasses
+import math
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import identify, integrate
+from .defaults import NEWTON_ITERATIONS, NEWTON_TOL
+from .model import ODEModel
+from .settings import Settings
+
+
+@dataclasses.dataclass(frozen=True)
+class Orbit:
+    """A refined fixed point or periodic orbit and its linear stability.
+
+    - `state`: a point on it (for autonomous orbits, on the section where there is one);
+    - `period`: forcing periods (forced), 0 for a fixed point, or returns (autonomous);
+    - `period_time`: its period in model time units (0 for a fixed point);
+    - `multipliers`: Floquet multipliers (the trivial one removed for autonomous
+        orbits), or for a fixed point `exp(eigenvalues * 1)`;
+    - `eigenvalues`: of the Jacobian (fixed points of autonomous models; else empty);
+    - `stable`: all multipliers strictly inside the unit circle;
+    - `residual`: the final Newton residual; `converged`: below `NEWTON_TOL`;
+    - `autonomous`: an orbit of an autonomous model (its trivial multiplier removed).
+    """
+
+    state: np.ndarray
+    period: int
+    period_time: float
+    multipliers: np.ndarray
+    eigenvalues: np.ndarray
+    stable: bool
+    residual: float
+    converged: bool
+
+    @property
+    def multiplier_max(self) -> float:
+        return float(np.max(np.abs(self.multipliers))) if self.multipliers.size else math.nan
+
+    autonomous: bool = False
+
+    @property
+    def lyapunov_max(self) -> float:
+        """Largest Lyapunov exponent implied by the linearisation (per time unit; 0
+        for an autonomous orbit, whose exponent along the flow is 0)."""
+        if self.eigenvalues.size:
+            return float(np.max(self.eigenvalues.real))
+        if self.period_time <= 0 or not self.multipliers.size:
+            return math.nan
+        top = math.log(self.multiplier_max) / self.period_time
+        return max(top, 0.0) if self.autonomous else top
+
+
+class _Scaled(eqx.Module):
+    """`fn` with the rescaled time of an autonomous orbit: args = {"T": T, "p": args}."""
+
+    fn: object = eqx.field(static=True)
+    scale: bool = eqx.field(static=True, default=False)
+
+    def __call__(self, *a):
+        *head, args = a
+        out = self.fn(*head, args["p"])
+        return args["T"] * out if self.scale else out
+
+
+def _core(model: ODEModel) -> ODEModel:
+    """The model's dynamics alone (no templates, names or settings): models that
+    differ only in those share one compiled Newton function."""
+    return ODEModel(
+        model.vector_field, model.names, args=model.args, period=model.period,
+        angles=model.angles, events=model.events, reset=model.reset, section=model.section,
+    )  # fmt: skip
+
+
+def _rescaled(model: ODEModel, steps: int) -> ODEModel:
+    """The model on tau in [0, 1] with dy/dtau = T f(y): one block of `steps` steps."""
+    hooks = {}
+    if model.events is not None:
+        hooks = {"events": _Scaled(model.events), "reset": _Scaled(model.reset)}
+    return ODEModel(
+        _Scaled(model.vector_field, scale=True),
+        model.names,
+        args={"T": jnp.asarray(1.0), "p": model.args},
+        angles=model.angles,
+        settings=Settings(dt=1.0 / steps, sample_dt=1.0),
+        **hooks,
+    )
+
+
+def _wrap(model, d):
+    return identify._wrap_angles(integrate.Layout.of(model), d)
+
+
+@eqx.filter_jit
+def _forced_map(model: ODEModel, s: Settings, y, periods: int):
+    def body(_, y):
+        return integrate.integrate_block(model, s, 0, y)[0]
+
+    return jax.lax.fori_loop(0, periods, body, y)
+
+
+@eqx.filter_jit
+def _forced_residual(model: ODEModel, s: Settings, y, periods: int):
+    """F(y) = Phi_P(y) - y (angles wrapped) and its Jacobian dPhi_P/dy - I."""
+    F = lambda y: _wrap(model, _forced_map(model, s, y, periods) - y)  # noqa: E731
+    return F(y), jax.jacfwd(F)(y)
+
+
+@eqx.filter_jit
+def _flow(scaled: ODEModel, y, T):
+    m = scaled.with_args(T=T)
+    return integrate.integrate_block(m, m.settings, 0, y)[0]
+
+
+@eqx.filter_jit
+def _autonomous_residual(model: ODEModel, scaled: ODEModel, z, y_ref, f_ref):
+    """(Phi_T(y) - y, phase(y)) over z = (y, T), and its Jacobian."""
+
+    def F(z):
+        y, T = z[:-1], z[-1]
+        if model.section is not None:
+            phase = model.section(y, model.args)
+        else:
+            phase = jnp.dot(f_ref, y - y_ref)
+        return jnp.concatenate([_wrap(model, _flow(scaled, y, T) - y), phase[None]])
+
+    return F(z), jax.jacfwd(F)(z)
+
+
+def _newton(fun, z0):
+    """Newton's method on fun(z) -> (residual, jacobian), on the host.
+
+    Returns the last iterate, its residual's max norm and its Jacobian."""
+    z = np.asarray(z0, float)
+    r, J = (np.asarray(a) for a in jax.device_get(fun(jnp.asarray(z))))
+    for _ in range(NEWTON_ITERATIONS):
+        if not np.max(np.abs(r)) >= NEWTON_TOL:  # converged (or NaN: give up)
+            break
+        z = z - np.linalg.lstsq(J, r, rcond=None)[0]
+        r, J = (np.asarray(a) for a in jax.device_get(fun(jnp.asarray(z))))
+    return z, float(np.max(np.abs(r))), J
+
+
+def fixed_point(model: ODEModel, guess) -> Orbit:
+    """A fixed point of an autonomous model near `guess`, with its eigenvalues."""
+    if model.period is not None:
+        raise ValueError("`fixed_point` is for autonomous models; use `refine_orbit`.")
+    f = lambda y: model.vector_field(0.0, y, model.args)  # noqa: E731
+    y, res, J = _newton(jax.jit(lambda y: (f(y), jax.jacfwd(f)(y))), np.asarray(guess, float))
+    eig = np.linalg.eigvals(J)
+    return Orbit(
+        state=y,
+        period=0,
+        period_time=0.0,
+        multipliers=np.exp(eig),
+        eigenvalues=eig,
+        stable=bool(np.all(eig.real < 0)),
+        residual=res,
+        converged=res < NEWTON_TOL,
+    )
+
+
+def refine_orbit(
+    model: ODEModel,
+    guess,
+    period: int = 1,
+    *,
+    time: float | None = None,
+    settings: Settings | None = None,
+) -> Orbit:
+    """Refine a periodic orbit from a `guess` state by Newton's method; stable or not.
+
+    **Arguments:**
+
+    - `model`: any `ODEModel`, smooth or hybrid.
+    - `guess`: a state near the orbit (e.g. a trial's final state, or an attractor's
+        `representative`).
+    - `period`: forced models: the period in forcing periods. Autonomous models:
+        the number of returns to the section (reported only).
+    - `time`: autonomous models: a guess of the period in time units (required).
+    - `settings`: integration settings (the model's by default): the orbit is that
+        of the discretised flow the ensemble integrates.
+
+    **Returns:** an `Orbit` with the refined state, period, multipliers and `stable`.
+    A saddle (a multiplier of modulus > 1) is returned like any other orbit: this is
+    how to characterise the unstable orbits that sampling only glimpses.
+    """
+    s = settings or model.settings or Settings()
+    model = _core(model)
+    guess = np.asarray(guess, float)
+    if guess.shape != (model.dim,):
+        raise ValueError(f"`guess` must be a state of shape ({model.dim},); got {guess.shape}.")
+    if model.period is not None:
+        if not isinstance(period, int) or period < 1:
+            raise ValueError(f"`period` must be a positive int (forcing periods); got {period!r}.")
+        fun = lambda y: _forced_residual(model, s, y, period)  # noqa: E731
+        y, res, J = _newton(fun, guess)
+        mult = np.linalg.eigvals(J + np.eye(model.dim))  # dPhi_P/dy
+        return Orbit(
+            state=np.asarray(_wrap(model, jnp.asarray(y))),
+            period=period,
+            period_time=period * float(model.period),
+            multipliers=mult,
+            eigenvalues=np.zeros(0, complex),
+            stable=bool(np.all(np.abs(mult) < 1)),
+            residual=res,
+            converged=res < NEWTON_TOL,
+        )
+    if time is None or not time > 0:
+        raise ValueError(
+            f"`time` (a guess of the period, > 0) is needed for autonomous models; got {time!r}."
+        )
+    # Steps rounded up to a multiple of 32: orbits of similar periods share one
+    # compiled function (a step at most ~10% below dt for periods above ~3 s at 0.01).
+    steps = 32 * max(1, math.ceil(time / s.dt / 32))
+    scaled = _rescaled(model, steps)
+    y_ref = jnp.asarray(guess)
+    f_ref = model.vector_field(0.0, y_ref, model.args)
+    fun = lambda z: _autonomous_residual(model, scaled, z, y_ref, f_ref)  # noqa: E731
+    z, res, J = _newton(fun, np.append(guess, time))
+    y, T = z[:-1], float(z[-1])
+    mult = np.linalg.eigvals(J[:-1, :-1] + np.eye(model.dim))  # dPhi_T/dy
+    mult = np.delete(mult, np.argmin(np.abs(mult - 1)))  # the trivial one, along the flow
+    return Orbit(
+        state=np.asarray(_wrap(model, jnp.asarray(y))),
+        period=period,
+        period_time=T,
+        multipliers=mult,
+        eigenvalues=np.zeros(0, complex),
+        stable=bool(np.all(np.abs(mult) < 1)),
+        residual=res,
+        converged=res < NEWTON_TOL,
+        autonomous=True,
+    )

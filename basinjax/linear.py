@@ -1,0 +1,125 @@
+"""The kind and linear stability of each attractor found, from its representative.
+
+After the ensemble, each table entry is analysed once, by automatic differentiation
+through the integrator (`basinjax.floquet`, `basinjax.lyapunov`):
+
+- a fixed point of an autonomous model: refined by Newton, the Jacobian's eigenvalues;
+- a periodic orbit or rotation: refined by Newton on the stroboscopic map (forced) or
+  on (state, period) with a phase condition (autonomous), its Floquet multipliers;
+- an irregular entry: its Lyapunov spectrum with standard errors decides the kind:
+  `chaotic` (largest exponent > 0), `quasiperiodic` (largest zero; for an autonomous
+  model the two largest), or a long-period `periodic` orbit (largest < 0); "zero"
+  means within `LYAPUNOV_ZERO_TOL` plus `LYAPUNOV_Z` standard errors.
+
+The description gains `lyapunov_max` (per time unit), `lyapunov_error`, `multipliers`,
+`eigenvalues`, `stable` (1 linearly stable, 0 a saddle, NaN undefined: chaotic or
+quasi-periodic) and `newton_residual`. A run with a diffrax `solver` is analysed
+through basinjax's RK4 at the same steps.
+"""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import floquet, integrate, lyapunov
+from .defaults import LYAPUNOV_Z, LYAPUNOV_ZERO_TOL, ORBIT_BLOCKS
+from .model import ODEModel
+from .settings import Settings
+
+
+def _zero(value: float, error: float) -> bool:
+    return abs(value) <= LYAPUNOV_ZERO_TOL + LYAPUNOV_Z * error
+
+
+def _irregular(model: ODEModel, s: Settings, desc: dict, rep) -> dict:
+    spec = lyapunov.lyapunov_spectrum(model, rep, s)
+    lam, err = spec["exponents"], spec["errors"]
+    if lam[0] > LYAPUNOV_ZERO_TOL + LYAPUNOV_Z * err[0]:
+        kind = "chaotic"
+    elif model.period is not None:
+        kind = "quasiperiodic" if _zero(lam[0], err[0]) else "periodic"
+    elif model.dim > 1 and _zero(lam[1], err[1]):
+        kind = "quasiperiodic"
+    else:
+        kind = "limit_cycle" if _zero(lam[0], err[0]) else "irregular"
+    desc.update(
+        kind=kind,
+        lyapunov=lam.tolist(),
+        lyapunov_errors=err.tolist(),
+        lyapunov_max=float(lam[0]),
+        lyapunov_error=float(err[0]),
+        stable=math.nan,
+        lo=dict(zip(model.names, spec["lo"].tolist(), strict=True)),
+        hi=dict(zip(model.names, spec["hi"].tolist(), strict=True)),
+    )
+    return desc
+
+
+def _first_return(model: ODEModel, s: Settings, y0) -> float:
+    """Time of the orbit's first close return to y0 (autonomous, no section)."""
+    one = s.replace(sample_dt=s.dt)
+    steps = ORBIT_BLOCKS * integrate.block_steps(model, s)[1]
+    lay = integrate.Layout.of(model)
+
+    def body(y, _):
+        y1, _ = integrate.integrate_blocks(model, one, jnp.zeros(1, jnp.int32), y)
+        return y1, y1[0]
+
+    _, ys = jax.lax.scan(body, jnp.asarray(y0)[None], None, length=steps)
+    from .identify import _wrap_angles
+
+    d = np.asarray(jnp.max(jnp.abs(_wrap_angles(lay, ys - jnp.asarray(y0))), axis=1))
+    far = np.flatnonzero(d > 0.5 * d.max())
+    if not far.size:
+        return math.nan
+    tail = d[far[0] :]
+    return float((far[0] + np.argmin(tail) + 1) * s.dt)
+
+
+def _period_time(model: ODEModel, s: Settings, desc: dict, rep, orbit: dict | None):
+    """(guess state, period in time units) of an autonomous limit cycle or rotation."""
+    if orbit and orbit.get("period"):
+        return orbit["section_state"], orbit["period_time"]
+    rates = [abs(r) for r in desc.get("winding_rate", {}).values() if r]
+    if desc["kind"] == "rotation" and rates:
+        return rep, 2 * math.pi / max(rates)
+    return rep, _first_return(model, s, rep)
+
+
+def _regular(model: ODEModel, s: Settings, desc: dict, rep, orbit: dict | None) -> dict:
+    if model.period is None and desc["kind"] == "fixed_point":
+        result = floquet.fixed_point(model, rep)
+    elif model.period is not None:
+        result = floquet.refine_orbit(model, rep, max(int(desc["period"]), 1), settings=s)
+    else:
+        guess, T = _period_time(model, s, desc, rep, orbit)
+        if not T > 0:
+            return desc
+        result = floquet.refine_orbit(model, guess, max(int(desc["period"]), 1), time=T, settings=s)
+    desc.update(
+        multipliers=result.multipliers.tolist(),
+        eigenvalues=result.eigenvalues.tolist(),
+        multiplier_max=result.multiplier_max,
+        lyapunov_max=result.lyapunov_max,
+        lyapunov_error=math.nan,
+        stable=float(result.stable),
+        newton_residual=result.residual,
+        refined_state=result.state.tolist(),
+    )
+    if model.period is None and result.period_time:
+        desc["period_time"] = result.period_time
+    return desc
+
+
+def analyse(model: ODEModel, s: Settings, desc: dict, rep, orbit: dict | None = None) -> dict:
+    """`desc` with the kind (for irregular entries) and linear stability filled in."""
+    desc = dict(desc)
+    rep = np.asarray(rep, integrate.as_dtype(s.dtype))
+    # Always differentiated through basinjax's RK4 step: a diffrax solver's loop is
+    # built for reverse mode (custom_vjp), which forward-mode jacfwd cannot enter.
+    s = s.replace(solver=None)
+    if desc["kind"] == "irregular":
+        return _irregular(model, s, desc, rep)
+    return _regular(model, s, desc, rep, orbit)

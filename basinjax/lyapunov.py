@@ -1,0 +1,76 @@
+"""Lyapunov exponents by tangent vectors through the integrator's own steps.
+
+The block map y -> y(block) of the engine (RK4, with located impacts for hybrid
+models) is linearised by `jax.linearize`: its Jacobian is that of the discrete map
+the ensemble integrates, impacts included (differentiating through the located
+crossing and the reset gives the saltation matrix). `dim` tangent vectors are pushed
+through each block and re-orthonormalised by QR (Benettin et al. 1980); the logs of
+R's diagonal, averaged, are the exponents. Their standard errors come from the
+spread of `LYAPUNOV_BATCHES` batch averages. Exponents are per model time unit.
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from . import identify, integrate
+from .defaults import LYAPUNOV_BATCHES
+from .model import ODEModel
+from .settings import Settings
+
+
+@eqx.filter_jit
+def _scan(model: ODEModel, s: Settings, y0: Float[Array, " state"], blocks: int):
+    """Per block: log growth of each orthonormalised tangent, and the state's extremes."""
+    lay = integrate.Layout.of(model)
+
+    def block(y):
+        return integrate.integrate_block(model, s, 0, y)
+
+    def body(c, _):
+        y, Q = c
+        (y1, rec), push = jax.linearize(block, y)
+        JQ = jax.vmap(lambda v: push(v)[0], in_axes=1, out_axes=1)(Q)
+        Q1, R = jnp.linalg.qr(JQ)
+        d = jnp.diagonal(R)
+        Q1 = Q1 * jnp.where(d < 0, -1.0, 1.0)[None, :]  # a continuous frame
+        _, lo, hi, _, _ = identify._split(lay, rec[None])
+        return (y1, Q1), (jnp.log(jnp.abs(d)), lo[0], hi[0], y1)
+
+    Q0 = jnp.eye(model.dim, dtype=y0.dtype)
+    _, out = jax.lax.scan(body, (y0, Q0), None, length=blocks)
+    return out
+
+
+def lyapunov_spectrum(
+    model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None
+) -> dict:
+    """Lyapunov spectrum of the orbit from `y0` (a state on the attractor).
+
+    **Arguments:** `model`; `y0` (state); `s`: settings (the model's by default);
+    `blocks`: averaging length in blocks (default `s.lyapunov_blocks`).
+
+    **Returns:** a dict with `exponents` (descending, per time unit), `errors` (their
+    standard errors from batch means), `time` (averaging time), and the orbit's
+    extremes `lo`, `hi` and mean embedded state over the averaging time.
+    """
+    s = s or model.settings or Settings()
+    blocks = blocks or s.lyapunov_blocks
+    batches = min(LYAPUNOV_BATCHES, blocks)
+    blocks -= blocks % batches
+    duration = integrate.block_steps(model, s)[0]
+    y0 = jnp.asarray(y0, integrate.as_dtype(s.dtype))
+    logs, lo, hi, ys = jax.device_get(_scan(model, s, y0, blocks))
+    per_batch = logs.reshape(batches, -1, model.dim).mean(axis=1) / duration
+    order = np.argsort(-per_batch.mean(axis=0))
+    per_batch = per_batch[:, order]
+    return {
+        "exponents": per_batch.mean(axis=0),
+        "errors": per_batch.std(axis=0, ddof=1) / np.sqrt(batches),
+        "time": blocks * duration,
+        "lo": lo.min(axis=0),
+        "hi": hi.max(axis=0),
+        "final": ys[-1],
+    }
