@@ -3,7 +3,7 @@
 Schema (xarray's split: coordinates are what was fixed, data variables what was
 measured, attrs are provenance for people):
 
-- dims `trial`, `attractor`, `state`;
+- dims `trial`, `attractor`, `state`, `mode` (multipliers and eigenvalues);
 - coords: `trial`; one per state coordinate on `trial` (the initial conditions,
   named as the state); `attractor` (names, then `unresolved`, `diverged`); `state`;
 - per trial: `label` (position along `attractor`), `status` (0 settled,

@@ -28,7 +28,7 @@ def result():
 
 
 def test_schema_and_selection(result):
-    assert set(result.dims) == {"trial", "attractor", "state"}
+    assert set(result.dims) == {"trial", "attractor", "state", "mode"}
     assert list(result.attractor.values[-2:]) == ["unresolved", "diverged"]
     assert (
         float(result.probability.sel(attractor="FP")) == result["count"].sel(attractor="FP") / 400
