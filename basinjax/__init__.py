@@ -26,11 +26,11 @@ from . import results as results  # noqa: E402
 from .basins import basins_grid as basins_grid  # noqa: E402
 from .basins import classify as classify  # noqa: E402
 from .conditional import density_2d as density_2d  # noqa: E402
+from .conditional import histogram_1d as histogram_1d  # noqa: E402
 from .floquet import Orbit as Orbit  # noqa: E402
 from .floquet import fixed_point as fixed_point  # noqa: E402
 from .floquet import refine_orbit as refine_orbit  # noqa: E402
 from .lyapunov import lyapunov_spectrum as lyapunov_spectrum  # noqa: E402
-from .conditional import histogram_1d as histogram_1d  # noqa: E402
 from .model import AttractorTemplate as AttractorTemplate  # noqa: E402
 from .model import ODEModel as ODEModel  # noqa: E402
 from .results import open_result as open_result  # noqa: E402
