@@ -6,7 +6,11 @@ the same integration and identification code path.
 """
 
 import dataclasses
+import itertools
 import os
+import queue as queue_mod
+import signal
+import threading
 import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
@@ -15,22 +19,54 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
-from . import attractors, identify, integrate, linear, orbit
+from . import attractors, defaults, identify, integrate, linear, orbit
 from .model import ODEModel
 from .settings import Settings
 
 
 @dataclasses.dataclass
 class Outcome:
-    """Per-trial results (numpy) and the attractor table, named and ordered."""
+    """The attractor table, named and ordered, its counts, and the per-trial results
+    (numpy; None when the run kept counts only)."""
 
-    label: np.ndarray  # (trial,) index into `names`
-    status: np.ndarray  # (trial,) integrate.SETTLED / UNRESOLVED / DIVERGED
-    blocks: np.ndarray  # (trial,) blocks integrated
+    counts: np.ndarray  # (name,) trials on each
     names: list[str]  # attractors, then "unresolved", "diverged"
     descs: list[dict | None]  # per name; None for the two failure labels
     representative: np.ndarray  # (name, state) final state of a trial on it
-    initial: np.ndarray  # (trial, state) initial conditions
+    label: np.ndarray | None  # (trial,) index into `names`
+    status: np.ndarray | None  # (trial,) integrate.SETTLED / UNRESOLVED / DIVERGED
+    blocks: np.ndarray | None  # (trial,) blocks integrated
+    initial: np.ndarray | None  # (trial, state) initial conditions
+
+
+def per_trial_bytes(model: ODEModel, keep_trials: bool) -> float:
+    """Host memory a run holds per trial: labels, statuses, blocks and initial
+    conditions while it runs and again in the result Dataset (keep_trials), or just
+    the one bit that says it is done (counts only)."""
+    if keep_trials:
+        while_running = 8 + 8 + 8 + 8 * model.dim + 8  # + the pending indices
+        in_result = 8 + 1 + 8 + 8 + 8 * model.dim  # label, status, blocks, trial, coords
+        return while_running + in_result + 1 / 8
+    return 1 / 8
+
+
+class _Done:
+    """Which trials are finished, one bit each: n beyond memory needs no more."""
+
+    def __init__(self, n: int):
+        self.n = n
+        self.bits = np.zeros(-(-n // 8), np.uint8)
+
+    def mark(self, idx: np.ndarray) -> None:
+        np.bitwise_or.at(self.bits, idx >> 3, (1 << (idx & 7)).astype(np.uint8))
+
+    def pending(self, start: int, stop: int) -> np.ndarray:
+        """Unfinished trials in [start, stop)."""
+        flags = np.unpackbits(self.bits[start // 8 : -(-stop // 8)], bitorder="little")
+        return start + np.flatnonzero(flags[start % 8 : start % 8 + stop - start] == 0)
+
+    def count(self) -> int:
+        return int(np.unpackbits(self.bits, bitorder="little")[: self.n].sum())
 
 
 def _pow2_at_least(n: int) -> int:
@@ -69,7 +105,7 @@ class _Collector:
     as an uninterrupted one does.
     """
 
-    def __init__(self, model, s, n, dtype, batch: int):
+    def __init__(self, model, s, n, dtype, batch: int, keep_trials: bool = True):
         n_feat, n_disc = identify.feature_sizes(integrate.Layout.of(model))
         K = s.max_attractors
         self.table = (
@@ -82,10 +118,15 @@ class _Collector:
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None
-        self.label = np.full(n, -1, np.int64)
-        self.status = np.full(n, integrate.UNRESOLVED, np.int64)
-        self.blocks = np.zeros(n, np.int64)
-        self.done = np.zeros(n, bool)
+        self.keep = keep_trials
+        if keep_trials:
+            self.label = np.full(n, -1, np.int64)
+            self.status = np.full(n, integrate.UNRESOLVED, np.int64)
+            self.blocks = np.zeros(n, np.int64)
+        self.done = _Done(n)
+        # Counts per table entry, and of trials unresolved / diverged / not in the table.
+        self.entry_counts = np.zeros(s.max_attractors, np.int64)
+        self.fail_counts = {"unresolved": 0, "diverged": 0, "overflow": 0}
         self.rep: dict[int, tuple] = {}  # label -> (trial, features, disc, final state)
 
     def precompile(self, executor) -> None:
@@ -110,9 +151,16 @@ class _Collector:
             [self._group(feats[i : i + self.batch], disc[i : i + self.batch],
                          status[i : i + self.batch]) for i in range(0, c, self.batch)]
         )  # fmt: skip
-        self.label[idx], self.status[idx] = lab, status
-        self.blocks[idx] = np.asarray(out.blocks)[:c]
-        self.done[idx] = True
+        if self.keep:
+            self.label[idx], self.status[idx] = lab, status
+            self.blocks[idx] = np.asarray(out.blocks)[:c]
+        self.done.mark(idx)
+        settled = status == integrate.SETTLED
+        K = len(self.entry_counts)
+        self.entry_counts += np.bincount(lab[settled & (lab >= 0)], minlength=K)
+        self.fail_counts["unresolved"] += int((status == integrate.UNRESOLVED).sum())
+        self.fail_counts["diverged"] += int((status == integrate.DIVERGED).sum())
+        self.fail_counts["overflow"] += int((settled & (lab < 0)).sum())
         final = np.asarray(out.final)[:c]
         for k in np.unique(lab[lab >= 0]):
             members = np.flatnonzero(lab == k)
@@ -135,8 +183,12 @@ class _Collector:
         return np.asarray(lab)[:c]
 
 
-def _queues(pending: np.ndarray, size: int) -> list[np.ndarray]:
-    return [pending[i : i + size] for i in range(0, len(pending), size)]
+def _queues(done: _Done, size: int):
+    """The unfinished trials, in queues of at most `size`, made as they are needed."""
+    for start in range(0, done.n, size):
+        idx = done.pending(start, min(start + size, done.n))
+        if len(idx):
+            yield idx
 
 
 def _padded(idx: np.ndarray, Q: int, initial, dtype):
@@ -145,12 +197,29 @@ def _padded(idx: np.ndarray, Q: int, initial, dtype):
     return full.astype(np.int32), initial(full).astype(dtype), np.int32(len(idx))
 
 
+def _calls(model, s_run, pool, queue, flush: bool, device=None, stop=None):
+    """Run one queue (`_padded` arrays) through `pool` in calls of `CALL_BLOCKS`
+    blocks; yields `(pool, finished)` after each call, until the queue is done or
+    `stop` is set."""
+    qi, y0, nq = queue
+    args = (qi, y0, nq, np.bool_(flush))
+    if device is not None:
+        args = jax.device_put(args, device)
+    qpos, budget = np.int32(0), np.int32(defaults.CALL_BLOCKS)
+    while not integrate.queue_done(pool, qpos, nq, flush):
+        if stop is not None and stop.is_set():
+            return
+        pool, qpos, out = integrate.run_queue(model, s_run, pool, *args, qpos, budget)
+        out = jax.device_get(out)
+        c = int(out.count)  # only the finished rows travel on (and wait in outboxes)
+        yield pool, integrate.Finished(*(a[:c] for a in out[:-1]), count=out.count)
+
+
 def _task(model, s_run, initial, idx, Q, dtype):
     """One queue on a cluster worker: a fresh lane pool, run until every trial is done."""
     pool = integrate.empty_pool(model, s_run, dtype)
-    qi, y0, nq = _padded(idx, Q, initial, dtype)
-    _, out = integrate.run_queue(model, s_run, pool, qi, y0, nq, np.bool_(True))
-    return jax.device_get(out)
+    queue = _padded(idx, Q, initial, dtype)
+    return [out for _, out in _calls(model, s_run, pool, queue, flush=True)]
 
 
 def _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar):
@@ -166,7 +235,8 @@ def _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar):
         pure=False,
     )
     for f in futures:
-        bar.update(take(f.result()))
+        for out in f.result():
+            bar.update(take(out))
 
 
 def run(
@@ -179,6 +249,7 @@ def run(
     description: str = "trials",
     store=None,
     client=None,
+    keep_trials: bool = True,
 ) -> Outcome:
     """Integrate trials 0..n-1 (initial conditions from `initial(indices)`).
 
@@ -186,63 +257,149 @@ def run(
     finished trials are grouped in queue order. With a `store` (a `store.Store`),
     trials it already holds are read back instead of integrated, and every batch of
     finished trials is written to it before it is counted. With a Dask `client`, each
-    queue is a task on the cluster, with a lane pool of its own.
+    queue is a task on the cluster, with a lane pool of its own. Without
+    `keep_trials`, only counts are kept: memory does not grow with n.
     """
     dtype = integrate.as_dtype(s.dtype)
     devices = worker_devices(s)
     lanes, Q = shapes(s, n, len(devices))
     s_run = s.replace(lanes=lanes)
-    collect = _Collector(model, s, n, dtype, batch=Q + lanes)
+    # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
+    collect = _Collector(model, s, n, dtype, batch=2 * lanes, keep_trials=keep_trials)
     if store is not None:
         for part in store.parts():
             collect(part)
-    pending = np.flatnonzero(~collect.done)
-    y0_all = np.full((n, model.dim), np.nan, dtype)
+    y0_all = np.full((n, model.dim), np.nan, dtype) if keep_trials else None
 
     def take(out) -> int:
         if store is not None:  # on disk before it counts: a crash loses no counted trial
             store.write(out)
         return collect(out)
 
-    queues = _queues(pending, Q)
+    queues = _queues(collect.done, Q)
     with tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar:
-        bar.update(int(collect.done.sum()))
+        bar.update(collect.done.count())
         if client is not None:
-            _run_on_cluster(client, model, s_run, initial, queues, Q, dtype, take, bar)
-        elif queues:
+            _run_on_cluster(client, model, s_run, initial, list(queues), Q, dtype, take, bar)
+        else:
             _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar, collect)
-    return _finish(model, s, collect, _fill(y0_all, initial, Q, dtype))
+    if keep_trials:
+        _fill(y0_all, initial, Q, dtype)
+    return _finish(model, s, collect, y0_all)
+
+
+_END = object()  # a worker's output stream: the end of one queue
 
 
 def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, bar, collect):
-    """Queues round-robin to one lane pool per worker thread, taken in queue order."""
-    pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
+    """Queues round-robin to one lane pool per worker thread, taken in queue order.
 
-    def work(w, idx):
-        qi, y0, nq = _padded(idx, Q, initial, dtype)
-        y0_all[idx] = y0[: len(idx)]
-        args = jax.device_put((qi, y0, nq, np.bool_(len(idx) == 0)), devices[w])
-        pools[w], out = integrate.run_queue(model, s_run, pools[w], *args)
-        return jax.device_get(out)
-
+    Each worker runs its queues one after another, a short call at a time, and hands
+    the finished trials to the main thread, which writes and groups them in queue
+    order while the workers go on. Ctrl-C (or any error) sets `stop`: each worker
+    returns after its current call, the trials finished so far are still taken (and
+    stored), and the interrupt is raised."""
     W = len(devices)
-    with ThreadPoolExecutor(W + 1) as ex:
-        collect.precompile(ex)
-        for r in range(0, len(queues), W):
-            futures = [ex.submit(work, w, q) for w, q in enumerate(queues[r : r + W])]
-            for f in futures:
-                bar.update(take(f.result()))
+    pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
+    inbox = [queue_mod.Queue() for _ in range(W)]
+    # Unbounded: a worker never waits for the host (holding finished rows only).
+    outbox = [queue_mod.Queue() for _ in range(W)]
+    stop = threading.Event()
+
+    def worker(w):
+        try:
+            while (item := inbox[w].get()) is not None:
+                idx, flush = item
+                q = _padded(idx, Q, initial, dtype)
+                if y0_all is not None:
+                    y0_all[idx] = q[1][: len(idx)]
+                for pool, out in _calls(model, s_run, pools[w], q, flush, devices[w], stop):
+                    pools[w] = pool
+                    outbox[w].put(out)
+                outbox[w].put(_END)
+        except BaseException as e:  # handed to the main thread, raised there
+            outbox[w].put(e)
+
+    interrupted = threading.Event()
+
+    def drain(w):
+        while True:
+            if interrupted.is_set():
+                raise KeyboardInterrupt
+            try:
+                out = outbox[w].get(timeout=0.1)
+            except queue_mod.Empty:
+                continue
+            if out is _END:
+                return
+            if isinstance(out, BaseException):
+                raise out
+            bar.update(take(out))
+
+    threads = [threading.Thread(target=worker, args=(w,), daemon=True) for w in range(W)]
+    for t in threads:
+        t.start()
+    rounds = iter(lambda: list(itertools.islice(queues, W)), [])
+    compiler = ThreadPoolExecutor(1)
+    # Ctrl-C sets a flag that the loop below turns into KeyboardInterrupt at a safe
+    # point: raised by Python's own handler it can land in a destructor, where it is
+    # ignored (seen once in ten runs), and the run would go on.
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, lambda *a: interrupted.set()) if main else None
+    try:
+        collect.precompile(compiler)
+        current = next(rounds, None)
+        for w, idx in enumerate(current or []):
+            inbox[w].put((idx, False))
+        while current:
+            ahead = next(rounds, None)  # handed out now: no worker waits for the host
+            for w, idx in enumerate(ahead or []):
+                inbox[w].put((idx, False))
+            for w in range(len(current)):
+                drain(w)
+            current = ahead
         # Flush: an empty queue runs each pool until all its lanes are idle.
-        for f in [ex.submit(work, w, np.zeros(0, np.int64)) for w in range(W)]:
-            bar.update(take(f.result()))
+        for w in range(W):
+            inbox[w].put((np.zeros(0, np.int64), True))
+        for w in range(W):
+            drain(w)
+    except BaseException:
+        stop.set()
+        if main:  # a second Ctrl-C stops the salvage too
+            signal.signal(signal.SIGINT, previous)
+        for w in range(W):
+            inbox[w].put(None)
+        _salvage(outbox, threads, take)
+        raise
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, previous)
+        for w in range(W):
+            inbox[w].put(None)
+        for t in threads:
+            t.join()
+        compiler.shutdown()
+
+
+def _salvage(outbox, threads, take) -> None:
+    """After an interrupt: take (and store) what the workers finished, as they stop."""
+    while any(t.is_alive() for t in threads) or any(not b.empty() for b in outbox):
+        for b in outbox:
+            try:
+                out = b.get(timeout=0.05)
+            except queue_mod.Empty:
+                continue
+            if out is not _END and not isinstance(out, BaseException):
+                take(out)
 
 
 def _fill(y0_all, initial, Q, dtype):
     """Initial conditions not drawn during the run (read from a store, or drawn on a
     cluster), drawn here in queues of the same length: no new compilation."""
-    for idx in _queues(np.flatnonzero(np.isnan(y0_all[:, 0])), Q):
+    missing = np.flatnonzero(np.isnan(y0_all[:, 0]))
+    for i in range(0, len(missing), Q):
+        idx = missing[i : i + Q]
         y0_all[idx] = _padded(idx, Q, initial, dtype)[1][: len(idx)]
-    return y0_all
 
 
 def _same_orbit(model, s, descs: list[dict], orbits: list) -> list[int]:
@@ -274,17 +431,15 @@ def _same_orbit(model, s, descs: list[dict], orbits: list) -> list[int]:
     return same
 
 
-def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
-    label, status = c.label, c.status
+def _finish(model, s, c: _Collector, y0: np.ndarray | None) -> Outcome:
     n_used = int(np.asarray(c.table[2]))
-    overflow = (status == integrate.SETTLED) & (label < 0)
-    if overflow.any():
+    overflow = c.fail_counts["overflow"]
+    if overflow:
         warnings.warn(
-            f"{overflow.sum()} settled trials found no room in the attractor table "
+            f"{overflow} settled trials found no room in the attractor table "
             f"(max_attractors={s.max_attractors}); they are counted as unresolved.",
             stacklevel=3,
         )
-        status = np.where(overflow, integrate.UNRESOLVED, status)
     orbits: list = [None] * n_used
     if model.section is not None and n_used:
         orbits = orbit.characterise(model, s, np.stack([c.rep[k][3] for k in range(n_used)]))
@@ -299,11 +454,10 @@ def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
     index = np.array([canon_index[canon.index(same[k])] for k in range(n_used)], np.int64)
     n_att = len(names)
     all_names = names + [attractors.UNRESOLVED, attractors.DIVERGED]
-    out_label = np.where(
-        status == integrate.SETTLED, index[np.maximum(label, 0)] if n_used else 0, 0
-    )
-    out_label = np.where(status == integrate.UNRESOLVED, n_att, out_label)
-    out_label = np.where(status == integrate.DIVERGED, n_att + 1, out_label)
+    counts = np.zeros(len(all_names), np.int64)
+    np.add.at(counts, index, c.entry_counts[:n_used])
+    counts[n_att] = c.fail_counts["unresolved"] + overflow
+    counts[n_att + 1] = c.fail_counts["diverged"]
     merged_descs: list[dict | None] = [None] * len(all_names)
     rep = np.full((len(all_names), model.dim), np.nan)
     # Entries merged under one name (by a template) are described by the entry whose
@@ -313,4 +467,18 @@ def _finish(model, s, c: _Collector, y0: np.ndarray) -> Outcome:
         if merged_descs[j] is None:
             merged_descs[j] = descs[k]
             rep[j] = c.rep[k][3]
-    return Outcome(out_label, status, c.blocks, all_names, merged_descs, rep, y0)
+    out = Outcome(counts, all_names, merged_descs, rep, None, None, None, None)
+    if c.keep:
+        out.label, out.status = _trial_labels(c, index, n_att)
+        out.blocks, out.initial = c.blocks, y0
+    return out
+
+
+def _trial_labels(c: _Collector, index: np.ndarray, n_att: int):
+    """Per trial: the position of its attractor along the names, and its status (a
+    settled trial with no room in the table counts as unresolved)."""
+    label, status = c.label, c.status
+    status = np.where((status == integrate.SETTLED) & (label < 0), integrate.UNRESOLVED, status)
+    out = np.where(status == integrate.SETTLED, index[np.maximum(label, 0)] if len(index) else 0, 0)
+    out = np.where(status == integrate.UNRESOLVED, n_att, out)
+    return np.where(status == integrate.DIVERGED, n_att + 1, out), status

@@ -6,7 +6,8 @@ allowed. `TypeError` for the wrong kind of thing, `ValueError` for a bad value.
 
 import math
 import numbers
-from collections.abc import Mapping
+import os
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 
@@ -81,6 +82,8 @@ def check_settings(s) -> None:
         raise ValueError(f"`max_blocks` ({s.max_blocks}) must be >= `min_blocks` ({s.min_blocks}).")
     if s.dt > s.sample_dt:
         raise ValueError(f"`dt` ({s.dt}) must not exceed `sample_dt` ({s.sample_dt}).")
+    if s.fast_math not in (None, True, False):
+        raise TypeError(f"`fast_math` must be None, True or False; got {s.fast_math!r}.")
     if s.dtype not in ("float64", "float32"):
         raise ValueError(f"`dtype` must be 'float64' or 'float32'; got {s.dtype!r}.")
     if s.solver is not None:
@@ -93,7 +96,11 @@ def check_settings(s) -> None:
 def check_model_fields(vector_field, names, period, angles, templates, settings):
     if not callable(vector_field):
         raise TypeError(f"`vector_field` must be callable; got {vector_field!r}.")
-    if isinstance(names, str) or not all(isinstance(n, str) for n in names):
+    if (
+        isinstance(names, str)
+        or not isinstance(names, Iterable)
+        or not all(isinstance(n, str) for n in names)
+    ):
         raise TypeError(f"`names` must be a sequence of str; got {names!r}.")
     names = tuple(names)
     if not names:
@@ -153,24 +160,79 @@ def check_ranges(ranges, names) -> tuple[np.ndarray, np.ndarray]:
     return np.array(low, dtype=np.float64), np.array(high, dtype=np.float64)
 
 
+def is_real(value) -> bool:
+    """A real number, not a bool or a string (which `float` would also take)."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value[()]
+    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
+
+
 def _bounds(value, name):
-    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+    if is_real(value):
         value = float(value)
         if not math.isfinite(value):
             raise ValueError(f"`ranges[{name!r}]` must be finite; got {value}.")
         return value, value
-    try:
-        lo, hi = value
-        lo, hi = float(lo), float(hi)
-    except (TypeError, ValueError):
+    ordered = isinstance(value, tuple | list) or (isinstance(value, np.ndarray) and value.ndim == 1)
+    if not (ordered and len(value) == 2 and all(is_real(v) for v in value)):
         raise TypeError(
-            f"`ranges[{name!r}]` must be (low, high) or a number; got {value!r}."
-        ) from None
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        raise ValueError(f"`ranges[{name!r}]` must be finite; got ({lo}, {hi}).")
+            f"`ranges[{name!r}]` must be a (low, high) tuple of numbers or one number; "
+            f"got {value!r}."
+        )
+    lo, hi = float(value[0]), float(value[1])
+    if not (math.isfinite(lo) and math.isfinite(hi) and math.isfinite(hi - lo)):
+        raise ValueError(
+            f"`ranges[{name!r}]` must be finite, with a finite width; got ({lo}, {hi})."
+        )
     if not lo < hi:
         raise ValueError(
             f"`ranges[{name!r}]` needs low < high; got ({lo}, {hi}). "
             "Give a single number to hold a coordinate fixed."
         )
     return lo, hi
+
+
+def check_args(args, model_name: str) -> None:
+    """Every numeric leaf of a model's `args` finite: a NaN parameter would make every
+    trial "diverge" without saying why."""
+    import jax
+
+    leaves = jax.tree_util.tree_flatten_with_path(args)[0]
+    for path, leaf in leaves:
+        if isinstance(leaf, jax.core.Tracer):  # inside a transformation: no value
+            continue
+        arr = np.asarray(leaf)
+        if np.issubdtype(arr.dtype, np.number) and not np.all(np.isfinite(arr)):
+            where = jax.tree_util.keystr(path)
+            raise ValueError(f"`args{where}` of {model_name} must be finite; got {leaf!r}.")
+
+
+def available_memory() -> float:
+    """Bytes of memory available to this process (Linux's MemAvailable, else physical)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return math.inf
+
+
+def check_memory(n: int, per_trial: float, keep_trials: bool) -> None:
+    """Refuse, before any work, a run whose per-trial arrays cannot fit in memory."""
+    need, have = n * per_trial, available_memory()
+    if need > 0.8 * have:
+        hint = (
+            "Pass keep_trials=False to keep only counts (with store=..., the per-trial "
+            "data goes to disk), or use a smaller n."
+            if keep_trials
+            else "Run several calls with different seeds and add their counts."
+        )
+        raise ValueError(
+            f"`n` = {n:,} needs about {need / 2**30:,.1f} GiB for its per-trial arrays; "
+            f"{have / 2**30:,.1f} GiB is available. {hint}"
+        )

@@ -11,6 +11,7 @@ import sys
 import time
 
 from . import defaults
+from .store import StoreInUse
 
 CASES = {
     "1": "Duffing oscillator with pendulum, Case 1 (f=0.5, omega=1.1): attractors I, II",
@@ -54,7 +55,8 @@ def _parser() -> argparse.ArgumentParser:
         "-o",
         "--output",
         default=None,
-        help="output file (.nc or .zarr; default case<CASE>.nc)",
+        help="output file (.nc or .zarr; default case1.nc, case2.nc or pendulum.nc); checked "
+        "before the run starts",
     )
     run.add_argument(
         "--store",
@@ -106,6 +108,8 @@ def _run(args) -> int:
     import basinjax
 
     model, ranges = _case(args.case)
+    output = args.output or _default_output(args.case)
+    basinjax.results.check_output(output)  # before the work, not after it
     print(f"basinjax run: {CASES[args.case]}; n={args.n}, seed={args.seed}", flush=True)
     start = time.perf_counter()
     res = basinjax.basin_stability(
@@ -113,10 +117,13 @@ def _run(args) -> int:
     )
     elapsed = time.perf_counter() - start
     print(basinjax.results.table(res))
-    output = args.output or f"case{args.case}.nc"
     basinjax.save(res, output)
     print(f"{args.n} trials in {elapsed:.1f} s ({args.n / elapsed:.0f} trials/s); wrote {output}")
     return 0
+
+
+def _default_output(case: str) -> str:
+    return f"case{case}.nc" if case.isdigit() else f"{case}.nc"
 
 
 def _default_pairs(names: list[str]) -> list[tuple[str, str]]:
@@ -214,9 +221,14 @@ def main(argv=None) -> int:
             return _plot(args)
         if args.command == "basins":
             return _basins(args)
-    except (TypeError, ValueError) as e:
+    except (TypeError, ValueError, OSError, ImportError, StoreInUse) as e:
+        # Errors a user can cause (bad options, paths, missing extras, a busy store):
+        # one line, no traceback.
         print(f"basinjax: error: {e}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("basinjax: interrupted", file=sys.stderr)
+        return 130
     return 1
 
 

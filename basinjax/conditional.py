@@ -39,8 +39,14 @@ def _range_of(res: xr.Dataset, coord: str) -> tuple[float, float]:
 
 
 def _check(res, coords, bins):
-    if not isinstance(res, xr.Dataset) or "label" not in res or "attractor" not in res.coords:
+    if not isinstance(res, xr.Dataset) or "attractor" not in res.coords:
         raise TypeError("`res` must be a result Dataset of basinjax.basin_stability.")
+    if "label" not in res:
+        raise ValueError(
+            "`res` holds counts only (run with keep_trials=False): histograms and density "
+            "plots need the per-trial data. Run again with keep_trials=True (with the "
+            "same store, nothing is integrated again)."
+        )
     for c in coords:
         if c not in res.coords or res[c].dims != ("trial",):
             initial = [k for k in res.coords if res[k].dims == ("trial",) and k != "trial"]

@@ -151,6 +151,13 @@ CHUNK_SIZE = 8192
 """Trials handed to one compiled call. Memory is O(chunk) whatever `n` is; 16 x LANES
 keeps the idle tail of the lane pool (the last trials finishing alone) small."""
 
+CALL_BLOCKS = 64
+"""Blocks one compiled call integrates before it returns to the host, which then calls
+again where it stopped (no result changes). Short calls let Ctrl-C stop a run within
+about a second (Case 1: 64 blocks of 512 lanes ~0.5 s on one core) and let the
+progress bar and the store follow the run; longer ones would save only the host's
+per-call work (~1% here)."""
+
 MAX_ATTRACTORS = 64
 """Capacity of the attractor table. Settled trials beyond it are `unresolved` (and a
 warning is issued): a model with more distinct attractors needs a larger table."""

@@ -22,7 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float, Int
 
-from . import identify
+from . import fastmath, identify
 from ._rk4 import rk4
 from .model import ODEModel
 from .settings import Settings
@@ -137,6 +137,11 @@ def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
     hybrid = model.events is not None
     t_axis = 0 if hybrid or jnp.ndim(t0) else None
     vf = jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
+    # Auto: CPU and smooth models. For the bell (hybrid) it measured 14% slower warm,
+    # and its compilations longer: the event code calls the vector field in many places.
+    auto = False if hybrid else None
+    if fastmath.use_on(jax.default_backend(), auto if s.fast_math is None else s.fast_math):
+        vf = fastmath.vectorized(vf, strict=False)  # the fallback's flag costs 2-4x
 
     def f(t, y):
         return vf(t, y, model.args)
@@ -228,12 +233,17 @@ def run_queue(
     queue_y0: Float[Array, "queue state"],
     n_queue: Int[Array, ""],
     flush: Bool[Array, ""],
-) -> tuple[Pool, Finished]:
-    """Feed a queue of trials through the lane pool.
+    qpos: Int[Array, ""],
+    budget: Int[Array, ""],
+) -> tuple[Pool, Int[Array, ""], Finished]:
+    """Feed a queue of trials through the lane pool, from its position `qpos`.
 
     Returns when the queue is exhausted (or, with `flush`, when every lane is idle),
-    with the pool still holding the trials in flight and the trials finished so far.
-    Compiled once per model, settings and queue length.
+    or after `budget` blocks, with the pool still holding the trials in flight, the
+    queue position reached and the trials finished in this call. Calling it again
+    with that position goes on exactly where it stopped: splitting a queue into calls
+    changes no result, and keeps each call short (Ctrl-C, progress). Compiled once
+    per model, settings and queue length.
     """
     lay = Layout.of(model)
     L, Q = pool.idx.shape[0], queue_idx.shape[0]
@@ -269,11 +279,11 @@ def run_queue(
         return pool, qpos + jnp.sum(take, dtype=jnp.int32)
 
     def cond(c):
-        pool, qpos, _ = c
-        return (qpos < n_queue) | (flush & jnp.any(pool.idx >= 0))
+        pool, qpos, _, it = c
+        return ((qpos < n_queue) | (flush & jnp.any(pool.idx >= 0))) & (it < budget)
 
     def body(c):
-        pool, qpos, out = c
+        pool, qpos, out, it = c
         pool, qpos = refill(pool, qpos)
         y, rec = integrate_blocks(model, s, pool.k, pool.y)
         ring = jnp.concatenate([pool.ring[:, 1:], rec[:, None]], axis=1)
@@ -305,10 +315,16 @@ def run_queue(
             count=out.count + jnp.sum(done, dtype=jnp.int32),
         )
         pool = Pool(idx=jnp.where(done, -1, pool.idx), y=y, k=k, ring=ring, acc=acc)
-        return pool, qpos, out
+        return pool, qpos, out, it + 1
 
-    pool, _, out = jax.lax.while_loop(cond, body, (pool, jnp.zeros((), jnp.int32), out))
-    return pool, out
+    start = (pool, jnp.asarray(qpos, jnp.int32), out, jnp.zeros((), jnp.int32))
+    pool, qpos, out, _ = jax.lax.while_loop(cond, body, start)
+    return pool, qpos, out
+
+
+def queue_done(pool: Pool, qpos, n_queue, flush) -> bool:
+    """On the host: whether `run_queue` has nothing left to do for this queue."""
+    return bool(qpos >= n_queue) and not (bool(flush) and bool(np.any(np.asarray(pool.idx) >= 0)))
 
 
 def as_dtype(name: str):

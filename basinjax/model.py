@@ -33,7 +33,16 @@ class AttractorTemplate(eqx.Module):
         Hybrid models add `events_hit` (per surface, 1 if hit) and `events` (per
         surface, events per period; NaN for an autonomous model without `section`);
         with a `section`, `period` counts returns to it and `period_time` is the
-        period in time units (`basinjax.orbit`).
+        period in time units (`basinjax.orbit`). Irregular attractors have `kind`
+        `"chaotic"` or `"quasiperiodic"` (`"irregular"` with `linear_stability=False`)
+        and `mean`, `std` (`{embedded coordinate: value}` over the observed window)
+        instead of orbit extremes (`lo`, `hi` are NaN). With `linear_stability`
+        (the default), every description also has `stable` (1.0, 0.0 for a saddle,
+        NaN where undecided), `lyapunov_max`, `lyapunov_error`, and for regular
+        attractors `multiplier_max`, `multipliers` and `eigenvalues` (complex
+        numbers), `refined_state` (the Newton-refined state) and `newton_residual`
+        (`docs/attractors.md`); e.g. `lambda d: d["kind"] == "chaotic" and
+        d["mean"]["s"] > 0`.
     - `description`: one line for people, stored with the result.
     """
 
@@ -106,11 +115,12 @@ class ODEModel(eqx.Module):
         constraint: Callable | None = None,
         section: Callable | None = None,
     ):
-        from ._validate import check_model_fields
+        from ._validate import check_args, check_model_fields
 
         names, angles, period = check_model_fields(
             vector_field, names, period, angles, templates, settings
         )
+        check_args(args, str(name))
         self.vector_field = vector_field
         self.names = names
         self.args = args
@@ -186,7 +196,14 @@ class ODEModel(eqx.Module):
             raise ValueError(
                 f"`{sorted(unknown)}` are not parameters of {self.name}; it has {sorted(new)}."
             )
-        new.update(changes)
+        for key, value in changes.items():
+            old = new[key]  # a number where an array was: the same type, no retracing
+            if isinstance(old, jax.Array) and not isinstance(value, jax.Array):
+                value = jnp.asarray(value, old.dtype) if np.ndim(value) == 0 else value
+            new[key] = value
+        from ._validate import check_args
+
+        check_args(new, self.name)
         return eqx.tree_at(lambda m: m.args, self, new)
 
     def check_vector_field(self, dtype) -> None:

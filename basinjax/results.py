@@ -16,7 +16,11 @@ measured, attrs are provenance for people):
 
 import json
 import math
+import os
+import shutil
+import tempfile
 from importlib import metadata
+from pathlib import Path
 from statistics import NormalDist
 
 import numpy as np
@@ -26,6 +30,9 @@ from . import defaults
 from ._ensemble import Outcome
 from .model import ODEModel
 from .settings import Settings
+
+SCHEMA = "basinjax-result-1"
+"""Written by `save` as the `schema` attribute; `open_result` reads only results."""
 
 
 def wilson(count, n, confidence: float = defaults.CONFIDENCE):
@@ -205,41 +212,48 @@ def build(
     out: Outcome,
     attrs: dict,
 ) -> xr.Dataset:
-    """The result Dataset of a run (see the module docstring for its schema)."""
-    n = out.label.shape[0]
-    counts = np.bincount(out.label, minlength=len(out.names))
+    """The result Dataset of a run (see the module docstring for its schema); without
+    the `trial` dim when the run kept counts only."""
+    counts = out.counts
+    n = int(counts.sum())
     coords = {
-        "trial": np.arange(n),
         "attractor": np.array(out.names, dtype=object),
         "state": np.array(model.names, dtype=object),
     }
-    for i, name in enumerate(model.names):
-        coords[name] = ("trial", out.initial[:, i], {"long_name": model.label_of(name)})
-    ds = xr.Dataset(
-        {
-            "label": (
-                "trial",
-                out.label,
-                {"long_name": "attractor reached (position along `attractor`)"},
-            ),
-            "status": (
-                "trial",
-                out.status.astype(np.int8),
-                {"long_name": "0 settled, 1 unresolved, 2 diverged"},
-            ),
-            "blocks": (
-                "trial",
-                out.blocks,
-                {"long_name": "blocks integrated (periods or sample intervals)"},
-            ),
-            "count": ("attractor", counts, {"long_name": "trials"}),
-            **probability_vars(counts, n, "attractor"),
-            **attractor_vars(model, out),
-        },
+    data = {}
+    if out.label is not None:
+        coords["trial"] = np.arange(n)
+        for i, name in enumerate(model.names):
+            coords[name] = ("trial", out.initial[:, i], {"long_name": model.label_of(name)})
+        data.update(_trial_vars(out))
+    data["count"] = ("attractor", counts, {"long_name": "trials"})
+    data.update(probability_vars(counts, n, "attractor"))
+    data.update(attractor_vars(model, out))
+    return xr.Dataset(
+        data,
         coords=coords,
-        attrs=provenance(model, s, {"n": n, **attrs}),
+        attrs={"schema": SCHEMA, **provenance(model, s, {"n": n, **attrs})},
     )
-    return ds
+
+
+def _trial_vars(out: Outcome) -> dict:
+    return {
+        "label": (
+            "trial",
+            out.label,
+            {"long_name": "attractor reached (position along `attractor`)"},
+        ),
+        "status": (
+            "trial",
+            out.status.astype(np.int8),
+            {"long_name": "0 settled, 1 unresolved, 2 diverged"},
+        ),
+        "blocks": (
+            "trial",
+            out.blocks,
+            {"long_name": "blocks integrated (periods or sample intervals)"},
+        ),
+    }
 
 
 def _orbit_columns(r: xr.Dataset) -> str:
@@ -291,19 +305,97 @@ def table(ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
-def save(ds: xr.Dataset, path) -> None:
-    """Write a result to netCDF (`.nc`) or zarr (`.zarr`)."""
-    path = str(path)
-    if path.endswith(".zarr"):
-        ds.to_zarr(path, mode="w", consolidated=False)  # needs the `zarr` extra
-    else:
-        ds.to_netcdf(path)
+def _is_result(path: Path) -> bool:
+    """Whether `path` holds a basinjax result (this schema, or one written before it had
+    a name: a `version_basinjax` attribute and an `attractor` dimension)."""
+    try:
+        if path.suffix == ".zarr":
+            opened = xr.open_zarr(path, consolidated=False)
+        else:
+            opened = xr.open_dataset(path)
+    except Exception:  # unreadable or foreign: not ours
+        return False
+    with opened as ds:
+        return ds.attrs.get("schema") == SCHEMA or (
+            "version_basinjax" in ds.attrs and "attractor" in ds.dims
+        )
+
+
+def check_output(path, *, overwrite: bool = False) -> Path:
+    """Check that `save(..., path)` can succeed, before the work that produces the result:
+    the format's extra is installed, the directory exists and is writable, and nothing
+    but an earlier basinjax result is in the way (unless `overwrite`)."""
+    path = Path(path)
+    if path.suffix == ".zarr":
+        try:
+            import zarr  # noqa: F401
+        except ImportError:
+            raise ImportError(
+                f'writing {str(path)!r} needs zarr: pip install "basinjax[zarr]" (or write .nc).'
+            ) from None
+    parent = path.parent
+    if not parent.is_dir():
+        raise OSError(f"cannot write {str(path)!r}: directory {str(parent)!r} does not exist.")
+    try:  # a real write, not os.access: read-only mounts and ACLs say no only here
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".basinjax-probe-"):
+            pass
+    except OSError as e:
+        raise OSError(f"cannot write {str(path)!r}: {e.strerror} in {str(parent)!r}.") from None
+    if path.exists() and not overwrite and not _is_result(path):
+        raise FileExistsError(
+            f"{str(path)!r} exists and is not a basinjax result; pass overwrite=True "
+            "to replace it, or choose another path."
+        )
+    return path
+
+
+def save(ds: xr.Dataset, path, *, overwrite: bool = False) -> None:
+    """Write a result to netCDF (`.nc`, any other suffix too) or zarr (`.zarr`).
+
+    An existing basinjax result at `path` is replaced; anything else there (a file or
+    directory of yours) is refused with `FileExistsError` unless `overwrite=True`. The
+    result is written next to `path` first and moved into place, so a failed write
+    leaves what was there untouched.
+    """
+    if "attractor" not in ds.dims:
+        raise ValueError("`ds` must be a basinjax result (a Dataset with an `attractor` dim).")
+    path = check_output(path, overwrite=overwrite)
+    ds = ds.assign_attrs(schema=SCHEMA)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        if path.suffix == ".zarr":
+            ds.to_zarr(tmp, mode="w-", consolidated=False)
+        else:
+            ds.to_netcdf(tmp)
+        if path.is_dir() and not path.is_symlink():
+            old = path.with_name(f".{path.name}.{os.getpid()}.old")
+            os.replace(path, old)
+            os.replace(tmp, path)
+            shutil.rmtree(old)
+        else:
+            os.replace(tmp, path)
+    finally:
+        if tmp.is_dir():
+            shutil.rmtree(tmp)
+        elif tmp.exists():
+            tmp.unlink()
 
 
 def open_result(path) -> xr.Dataset:
-    """Load a result saved with `save` (netCDF or zarr), fully into memory."""
-    path = str(path)
-    if path.endswith(".zarr"):
+    """Load a result saved with `save` (netCDF or zarr), fully into memory.
+
+    **Raises:** `FileNotFoundError` if `path` does not exist, `ValueError` if it is not
+    a basinjax result.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"`path` {str(path)!r} does not exist.")
+    if not _is_result(path):
+        raise ValueError(
+            f"`path` {str(path)!r} is not a basinjax result: it has no `schema` attribute "
+            f"{SCHEMA!r} (files written by `basinjax.save` or `basinjax run` have it)."
+        )
+    if path.suffix == ".zarr":
         return xr.open_zarr(path, consolidated=False).load()
     with xr.open_dataset(path) as ds:
         return ds.load()

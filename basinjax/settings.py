@@ -37,6 +37,10 @@ class Settings:
     - `solver`: `None` for basinjax's fixed-step RK4, or any explicit
         `diffrax.AbstractSolver`, stepped with the same fixed steps (the reference path).
     - `dtype`: `"float64"` (default) or `"float32"` where the user accepts it.
+    - `fast_math`: evaluate the vector field's float64 `sin` and `cos` with
+        vectorisable arithmetic (`basinjax.fastmath`, within 2 ulp of the native
+        ones); `None` (default): on CPU backends, where the native ones do not
+        vectorise, for smooth models (hybrid ones measured slower); off on GPUs.
     """
 
     steps_per_period: int = defaults.STEPS_PER_PERIOD
@@ -63,6 +67,7 @@ class Settings:
     workers: int | None = None
     solver: Any = None
     dtype: str = "float64"
+    fast_math: bool | None = None
 
     def __post_init__(self):
         from ._validate import check_settings

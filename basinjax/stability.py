@@ -6,7 +6,7 @@ import numpy as np
 import xarray as xr
 
 from . import _ensemble, results, sampling
-from ._validate import check_positive_int, check_ranges, check_seed
+from ._validate import check_memory, check_positive_int, check_ranges, check_seed
 from .integrate import as_dtype
 from .model import ODEModel
 from .settings import Settings
@@ -47,6 +47,18 @@ def _admissible_volume(model, seed, low, high) -> dict:
     }
 
 
+def _open_store(path, model, s, n, attrs):
+    """The store for this call: its identity is everything that decides the result."""
+    from ._identity import model_identity
+    from .store import Store
+
+    fingerprint = results.provenance(model, s, {"n": n, **attrs})
+    fingerprint = {k: v for k, v in fingerprint.items() if not k.startswith("version_")}
+    fingerprint["version_basinjax"] = results.versions()["version_basinjax"]
+    fingerprint.update(model_identity(model, as_dtype(s.dtype)))
+    return Store(path, fingerprint, n)
+
+
 def basin_stability(
     model: ODEModel,
     ranges: dict,
@@ -56,6 +68,7 @@ def basin_stability(
     progress: bool = True,
     store=None,
     client=None,
+    keep_trials: bool = True,
     **settings,
 ) -> xr.Dataset:
     """Basin stability: draw `n` random initial conditions, integrate each to its
@@ -74,6 +87,10 @@ def basin_stability(
         the same call after an interruption resumes from it (see `basinjax.store`).
     - `client`: a `dask.distributed.Client`; queues of trials then run as tasks on its
         cluster (e.g. `dask_jobqueue.SLURMCluster`), with the same result as locally.
+    - `keep_trials`: keep the per-trial data (labels, initial conditions) in the
+        result, as histograms and density plots need. `False` keeps only counts, so
+        that memory does not grow with `n` (with a `store`, the per-trial data is on
+        disk in its parts); the result then has no `trial` dim.
     - `**settings`: any field of `basinjax.Settings` (e.g. `max_blocks=5000`,
         `steps_per_period=128`, `dtype="float32"`), overriding model and defaults.
 
@@ -88,6 +105,9 @@ def basin_stability(
     low, high = check_ranges(ranges, model.names)
     n = check_positive_int(n, "n")
     seed = check_seed(seed)
+    if not isinstance(keep_trials, bool):
+        raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
+    check_memory(n, _ensemble.per_trial_bytes(model, keep_trials), keep_trials)
     s = resolve_settings(model, settings)
     dtype = as_dtype(s.dtype)
     model.check_vector_field(dtype)
@@ -111,22 +131,20 @@ def basin_stability(
         "method": "basin_stability",
         **admissible,
     }
-    opened = None
-    if store is not None:
-        from .store import Store
-
-        fingerprint = results.provenance(model, s, {"n": n, **attrs})
-        fingerprint = {k: v for k, v in fingerprint.items() if not k.startswith("version_")}
-        fingerprint["version_basinjax"] = results.versions()["version_basinjax"]
-        opened = Store(store, fingerprint, n)
-    out = _ensemble.run(
-        model,
-        s,
-        initial,
-        n,
-        progress=progress,
-        description=model.name,
-        store=opened,
-        client=client,
-    )
+    opened = _open_store(store, model, s, n, attrs) if store is not None else None
+    try:
+        out = _ensemble.run(
+            model,
+            s,
+            initial,
+            n,
+            progress=progress,
+            description=model.name,
+            store=opened,
+            client=client,
+            keep_trials=keep_trials,
+        )
+    finally:
+        if opened is not None:
+            opened.close()
     return results.build(model, s, out, attrs)

@@ -1,28 +1,49 @@
 """Persistent, resumable runs: finished trials written to disk as they complete.
 
-A store is a directory: `manifest.json` (what run it belongs to: model, parameters,
-ranges, n, seed and the settings that change results) and one netCDF file per batch
-of finished trials, `part-000000.nc`, ... Each part is written to a temporary name
-and renamed into place, so after a crash (Ctrl-C, SIGKILL, power loss) a part is
-either whole or absent. Re-running the same call reads the parts back and integrates
-only the trials they lack; the result equals that of an uninterrupted run, since a
-trial's initial condition depends only on (seed, index) and its integration only on
-its initial condition.
+A store is a directory:
 
-A store made by a different run (any difference in the manifest) or one whose parts
-cannot be read is refused with a `StoreMismatch` error; nothing in it is changed.
+- `manifest.json`: the identity of the run it belongs to: the model's code (a hash of
+  the jaxpr of each of its functions), every `args` leaf by value, the ranges, n, the
+  seed, the dtype, every setting that changes results and the basinjax version;
+- `part-<run>-<seq>.npz`: batches of finished trials; `<run>` is new for each process
+  that writes, so names never collide, whatever was deleted before;
+- `parts.jsonl`: one line per part (name, trials, SHA-256 of its contents), appended
+  after the part is in place;
+- `.lock`: held (`filelock`) while a process uses the store; released by the OS if
+  that process dies.
+
+Guarantees: a part is written to a temporary name, synced and renamed, so after a
+crash (Ctrl-C, SIGKILL, power loss) it is whole or absent; Ctrl-C is held back while
+a part and its index line are written. Re-running the same call reads the parts back,
+verifies each against its checksum, and integrates only the trials they lack: the
+result equals that of an uninterrupted run, since a trial's initial condition depends
+only on (seed, index) and its integration only on its initial condition.
+
+Refused with `StoreMismatch`, nothing changed: a store of another run (the error names
+what differs), a part whose contents do not match its checksum or that cannot be
+read, trial indices that do not fit, a directory that is not a store. Refused with
+`StoreInUse`: a store another process has open. A part listed in the index but
+missing from disk is reported with a warning and its trials are integrated again.
 """
 
+import hashlib
 import json
 import os
+import signal
 import threading
+import uuid
+import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
-import xarray as xr
+from filelock import FileLock, Timeout
 
 MANIFEST = "manifest.json"
-FORMAT = "basinjax-store-1"
+INDEX = "parts.jsonl"
+LOCK = ".lock"
+FORMAT = "basinjax-store-2"
+FIELDS = ("idx", "status", "blocks", "features", "disc", "final")
 # Settings that change only speed, never results: a run may resume with others.
 NEUTRAL_SETTINGS = ("setting_lanes", "setting_chunk_size", "setting_workers")
 
@@ -31,42 +52,86 @@ class StoreMismatch(ValueError):
     """The store belongs to another run, or is damaged."""
 
 
+class StoreInUse(RuntimeError):
+    """Another process has the store open."""
+
+
+def checksum(arrays: dict) -> str:
+    """SHA-256 of a part's arrays: names, dtypes, shapes and bytes, in `FIELDS` order."""
+    h = hashlib.sha256()
+    for k in FIELDS:
+        a = np.ascontiguousarray(arrays[k])
+        h.update(f"{k}|{a.dtype.str}|{a.shape}|".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 class _Part:
     """A batch of finished trials read back from disk (the shape of `Finished`)."""
 
-    def __init__(self, ds: xr.Dataset):
-        self.idx = ds["idx"].values
-        self.status = ds["status"].values
-        self.blocks = ds["blocks"].values
-        self.features = ds["features"].values
-        self.disc = ds["disc"].values
-        self.final = ds["final"].values
+    def __init__(self, arrays: dict):
+        for k in FIELDS:
+            setattr(self, k, arrays[k])
         self.count = len(self.idx)
 
 
 class Store:
-    """An open store; see the module docstring."""
+    """An open store (see the module docstring). Use as a context manager, or call
+    `close`: the lock is held from opening until then."""
 
     def __init__(self, path, fingerprint: dict, n: int):
         self.path = Path(path)
         self.n = n
         self.fingerprint = {k: v for k, v in fingerprint.items() if k not in NEUTRAL_SETTINGS}
-        self._lock = threading.Lock()
-        self._open()
+        self._run = uuid.uuid4().hex[:12]
+        self._seq = 0
+        self._mutex = threading.Lock()
+        self._check_place()
+        self._lock = FileLock(self.path / LOCK)
+        try:
+            self._lock.acquire(timeout=0)
+        except Timeout:
+            raise StoreInUse(
+                f"`store` {str(self.path)!r} is in use by another process; wait for it to "
+                "finish, or use another path."
+            ) from None
+        try:
+            self._open()
+        except BaseException:
+            self._lock.release()
+            raise
 
-    def _open(self):
-        manifest = self.path / MANIFEST
-        if self.path.exists() and not manifest.exists():
-            if any(self.path.iterdir()):
+    def close(self) -> None:
+        self._lock.release()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _check_place(self) -> None:
+        """The directory is a store, or can become one: before any lock file."""
+        if self.path.exists() and not self.path.is_dir():
+            raise StoreMismatch(f"`store` {str(self.path)!r} is a file, not a store directory.")
+        if self.path.exists() and not (self.path / MANIFEST).exists():
+            if any(p.name != LOCK for p in self.path.iterdir()):
                 raise StoreMismatch(
                     f"`store` {str(self.path)!r} exists but is not a basinjax store "
                     f"(no {MANIFEST}); choose a new path."
                 )
-        if not manifest.exists():
+        try:
             self.path.mkdir(parents=True, exist_ok=True)
-            text = json.dumps({"format": FORMAT, **self.fingerprint}, indent=1, sort_keys=True)
-            _atomic_write_text(manifest, text)
-            self._next = 0
+        except OSError as e:
+            raise OSError(f"`store` {str(self.path)!r} cannot be created: {e.strerror}.") from None
+        if not os.access(self.path, os.W_OK):
+            raise OSError(f"`store` {str(self.path)!r} is not writable.")
+
+    def _open(self) -> None:
+        manifest = self.path / MANIFEST
+        want = json.loads(json.dumps({"format": FORMAT, **self.fingerprint}, sort_keys=True))
+        if not manifest.exists():
+            _atomic_write(manifest, json.dumps(want, indent=1, sort_keys=True))
             return
         try:
             saved = json.loads(manifest.read_text())
@@ -74,7 +139,6 @@ class Store:
             raise StoreMismatch(
                 f"`store` {str(self.path)!r}: unreadable {MANIFEST} ({e})."
             ) from None
-        want = json.loads(json.dumps({"format": FORMAT, **self.fingerprint}, sort_keys=True))
         if saved != want:
             diff = sorted(k for k in set(saved) | set(want) if saved.get(k) != want.get(k))
             detail = "; ".join(
@@ -84,23 +148,47 @@ class Store:
                 f"`store` {str(self.path)!r} belongs to a different run ({detail}). "
                 "Use a new path, or repeat the original call to resume it."
             )
-        self._next = len(self._part_files())
+        for tmp in self.path.glob("*.tmp"):  # left by a crash before a rename
+            tmp.unlink()
 
-    def _part_files(self) -> list[Path]:
-        return sorted(self.path.glob("part-*.nc"))
+    def _index(self) -> dict[str, dict]:
+        """Listed parts by name. A torn last line (a crash while appending) is dropped."""
+        f = self.path / INDEX
+        if not f.exists():
+            return {}
+        lines = f.read_text().splitlines(keepends=True)
+        entries = {}
+        for i, line in enumerate(lines):
+            try:
+                if not line.endswith("\n"):
+                    raise ValueError
+                e = json.loads(line)
+                entries[e["name"]] = e
+            except (ValueError, KeyError, TypeError):
+                if i != len(lines) - 1:
+                    raise StoreMismatch(
+                        f"`store` {str(self.path)!r}: {INDEX} is damaged at line {i + 1}."
+                    ) from None
+        return entries
 
     def parts(self):
-        """The stored batches, in the order they were written; checks each one."""
+        """The stored batches; verifies each one, and puts the index right first."""
+        listed = self._index()
+        on_disk = {p.name for p in self.path.glob("part-*.npz")}
+        missing = sorted(set(listed) - on_disk)
+        if missing:
+            lost = sum(listed[m]["count"] for m in missing)
+            warnings.warn(
+                f"`store` {str(self.path)!r} lacks {len(missing)} part(s) it lists "
+                f"({', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''}): their "
+                f"{lost} trials will be integrated again.",
+                stacklevel=4,
+            )
         seen = np.zeros(self.n, bool)
-        for f in self._part_files():
-            try:
-                with xr.open_dataset(f) as ds:
-                    part = _Part(ds.load())
-            except Exception as e:  # any unreadable file is damage: refuse the store
-                raise StoreMismatch(
-                    f"`store` part {str(f)!r} is damaged and cannot be read ({e})."
-                ) from None
-            idx = part.idx
+        kept = []
+        for name in sorted(on_disk):
+            arrays = self._read(name, listed.get(name))
+            idx = arrays["idx"]
             if idx.size and (
                 idx.min() < 0
                 or idx.max() >= self.n
@@ -108,35 +196,78 @@ class Store:
                 or len(np.unique(idx)) != idx.size
             ):
                 raise StoreMismatch(
-                    f"`store` part {str(f)!r} holds trial indices that do not fit this run."
+                    f"`store` part {str(self.path / name)!r} holds trial indices that do "
+                    "not fit this run."
                 )
             seen[idx] = True
-            yield part
+            kept.append({"name": name, "count": int(idx.size), "sha256": arrays["sha256"]})
+            yield _Part(arrays)
+        if set(listed) != {e["name"] for e in kept}:  # missing or unlisted parts
+            _atomic_write(self.path / INDEX, "".join(json.dumps(e) + "\n" for e in kept))
+
+    def _read(self, name: str, entry: dict | None) -> dict:
+        f = self.path / name
+        try:
+            with np.load(f, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in (*FIELDS, "sha256")}
+        except Exception as e:  # any unreadable file is damage: refuse the store
+            raise StoreMismatch(
+                f"`store` part {str(f)!r} is damaged and cannot be read ({e})."
+            ) from None
+        stored = str(arrays["sha256"])
+        actual = checksum(arrays)
+        if actual != stored or (entry is not None and entry["sha256"] != actual):
+            raise StoreMismatch(
+                f"`store` part {str(f)!r} is damaged: its contents do not match its "
+                "checksum. Remove the part to integrate its trials again."
+            )
+        arrays["sha256"] = actual
+        return arrays
 
     def write(self, out) -> None:
         """Write the finished trials of one batch (a `Finished` on the host)."""
         c = int(out.count)
         if c == 0:
             return
-        ds = xr.Dataset(
-            {
-                "idx": ("slot", np.asarray(out.idx)[:c]),
-                "status": ("slot", np.asarray(out.status)[:c]),
-                "blocks": ("slot", np.asarray(out.blocks)[:c]),
-                "features": (("slot", "feature"), np.asarray(out.features)[:c]),
-                "disc": (("slot", "disc"), np.asarray(out.disc)[:c]),
-                "final": (("slot", "state"), np.asarray(out.final)[:c]),
-            }
-        )
-        with self._lock:
-            name = self.path / f"part-{self._next:06d}.nc"
-            self._next += 1
-        tmp = name.with_suffix(".tmp")
-        ds.to_netcdf(tmp)
-        os.replace(tmp, name)
+        arrays = {k: np.asarray(getattr(out, k))[:c] for k in FIELDS}
+        digest = checksum(arrays)
+        with self._mutex:
+            name = f"part-{self._run}-{self._seq:06d}.npz"
+            self._seq += 1
+        with _sigint_held():
+            tmp = self.path / (name + ".tmp")
+            with open(tmp, "wb") as fh:
+                np.savez(fh, **arrays, sha256=np.array(digest))
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.path / name)
+            with open(self.path / INDEX, "a") as fh:
+                fh.write(json.dumps({"name": name, "count": c, "sha256": digest}) + "\n")
+                fh.flush()
+                os.fsync(fh.fileno())
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(text)
+@contextmanager
+def _sigint_held():
+    """Hold back Ctrl-C until the block is done (then raise it): a KeyboardInterrupt
+    inside a file write would leave the part and the index out of step."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught = []
+    previous = signal.signal(signal.SIGINT, lambda *a: caught.append(a))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        if caught:
+            raise KeyboardInterrupt
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
     os.replace(tmp, path)

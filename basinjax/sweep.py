@@ -1,10 +1,12 @@
 """Basin stability as a control parameter varies: one run per value, one Dataset."""
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import xarray as xr
 
+from ._validate import is_real
 from .model import ODEModel
 from .results import probability_vars
 from .stability import basin_stability
@@ -26,8 +28,9 @@ def sweep(
     **Arguments:**
 
     - `model`: an `ODEModel` whose `args[name]` is varied, or a function
-        `value -> ODEModel` (for parameters that others derive from, such as the
-        bell's `lr`, pass `lambda v: church_bell(lr=v)`).
+        `value -> ODEModel`. A model's `args` hold only independent parameters (the
+        built-in models compute derived ones, such as the bell's inertia from `lr`,
+        inside their functions), so varying any of them does what it says.
     - `name`, `values`: the parameter and its values.
     - `ranges`, `n`, `seed`, `**settings`: as for `basin_stability`; every value uses
         the same seed, hence the same initial conditions (smoother curves).
@@ -39,6 +42,11 @@ def sweep(
     values = list(values)
     if not values:
         raise ValueError("`values` must hold at least one parameter value.")
+    for v in values:  # all of them before the first run: no finished run lost to a bad one
+        if not is_real(v):
+            raise TypeError(f"`values` must hold real numbers; got {v!r}.")
+        if not math.isfinite(float(v)):
+            raise ValueError(f"`values` must be finite; got {v!r}.")
     if isinstance(model, ODEModel):
         if name not in (model.args or {}):
             raise ValueError(

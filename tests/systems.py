@@ -61,3 +61,18 @@ def forced_torus(omega: float = 2.5) -> bj.ODEModel:
 
 
 TORUS_RANGES = {"x": (-3.0, 3.0), "v": (-3.0, 3.0), "q": (-1.0, 1.0), "p": (-1.0, 1.0)}
+
+
+def ueda_two_wells() -> bj.ODEModel:
+    """Ueda's oscillator driving a bistable s' = s (1 - s^2 + 0.2 x): symmetric under
+    s -> -s, which maps one chaotic attractor (s > 0) onto its mirror image (s < 0).
+    s = 0 is invariant, so the attractor a trial reaches is sign(s0): known exactly."""
+
+    def f(t, y, a):
+        x, v, s = y
+        return jnp.stack([v, -0.05 * v - x**3 + 7.5 * jnp.cos(t), s * (1 - s**2 + 0.2 * x)])
+
+    return bj.ODEModel(f, ("x", "v", "s"), period=2 * math.pi, name="ueda_two_wells")
+
+
+UEDA_TWO_WELLS_RANGES = {"x": (-4.0, 4.0), "v": (-4.0, 4.0), "s": (-1.5, 1.5)}

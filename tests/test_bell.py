@@ -281,10 +281,35 @@ def test_regime_8_is_a_saddle_under_the_energy_reading(velocity_run):
     (traced,) = orbit.characterise(vel, vel.settings, rep[None])
     y, T = traced["section_state"], traced["period_time"]
     for e in np.linspace(0.05, math.sqrt(0.05), 5)[1:]:
-        o = floquet.refine_orbit(vel.with_args(e=jnp.asarray(e)), y, 1, time=T)
+        q = jnp.asarray(math.log(e) / math.log(0.05))  # e = k**q
+        step = vel.with_args(restitution_exponent=q)
+        o = floquet.refine_orbit(step, y, 1, time=T)
         assert o.converged
         y, T = o.state, o.period_time
     assert not o.stable and o.multiplier_max > 1.1  # measured independently: ~1.3
     # Still regime 8: one impact on each side per swing (the refined state is on the
     # section, and the orbit's period is that of the velocity reading's within 0.1%).
     assert abs(T - traced["period_time"]) < 3e-3 * T
+
+
+@pytest.mark.parametrize("build", [bell.church_bell, bj.models.duffing_pendulum,
+                                   bj.models.driven_pendulum])  # fmt: skip
+def test_every_parameter_changes_the_dynamics(build):
+    """Issue 11.9: `args` hold independent parameters only (the bell's L, lc, Bb and e
+    are derived inside its functions), so sweeping any arg changes what the model
+    computes: its vector field, impact law or event surfaces at a generic state."""
+    model = build()
+    y = jnp.array([0.31, -0.12, 0.7, -0.4]) if model.dim == 4 else jnp.array([0.31, 0.7])
+
+    def evaluate(m):
+        out = []
+        for z in (y, 0.3 * y):  # the bell's motor acts only near the bottom
+            out += [m.vector_field(0.37, z, m.args)]
+            if m.events is not None:
+                out += [m.events(z, m.args), m.reset(z, 0, m.args), m.reset(z, 1, m.args)]
+        return jnp.concatenate(out)
+
+    base = evaluate(model)
+    for key, value in model.args.items():
+        changed = model.with_args(**{key: float(value) * 1.1 + 0.013})
+        assert not np.allclose(evaluate(changed), base, rtol=1e-9, atol=0), key

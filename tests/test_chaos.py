@@ -12,10 +12,12 @@ from .systems import (
     LORENZ_RANGES,
     TORUS_RANGES,
     UEDA_RANGES,
+    UEDA_TWO_WELLS_RANGES,
     forced_torus,
     lorenz,
     lorenz_jacobian,
     ueda,
+    ueda_two_wells,
 )
 
 # benchmarks/lorenz_reference.py (numpy RK4, dt 0.005, t = 3000, n = 4000, its own
@@ -32,6 +34,19 @@ def test_ueda_oscillator_is_one_chaotic_attractor():
     # Positive beyond its own standard error by far (published ~0.1 per time unit).
     assert float(c.lyapunov_max) > 10 * float(c.lyapunov_error) > 0
     assert np.isnan(float(c.stable))
+
+
+def test_mirror_image_chaotic_attractors_stay_apart():
+    """Two chaotic attractors with the same statistics but for the sign of s: each
+    trial is labelled by sign(s0), exactly, and they are two entries, not one."""
+    res = bj.basin_stability(ueda_two_wells(), UEDA_TWO_WELLS_RANGES, 48, seed=3, progress=False)
+    names = list(res.attractor.values[:-2])
+    assert len(names) == 2 and list(res.kind.values[:2]) == ["chaotic", "chaotic"]
+    assert int(res["count"][:2].sum()) == 48
+    side = np.sign(res.representative.sel(state="s").values[:2])
+    assert sorted(side) == [-1.0, 1.0]
+    expected = np.where(np.sign(res.s.values) == side[0], 0, 1)
+    np.testing.assert_array_equal(res.label.values, expected)
 
 
 @pytest.fixture(scope="module")

@@ -59,3 +59,31 @@ def test_basins_command(tmp_path, capsys):
     assert out.stat().st_size > 1000 and "shares: I" in capsys.readouterr().out
     assert cli.main(["basins", "--grid", "phi=1:2"]) == 2
     assert "NAME=LOW:HIGH:POINTS" in capsys.readouterr().err
+
+
+def test_output_problems_are_found_before_the_run(tmp_path, capsys, monkeypatch):
+    """Issue 11.7: a bad output or store path, or a missing extra, is one line and a
+    non-zero exit before any trial is integrated (no table, no traceback)."""
+    cases = [
+        (["-o", "/nonexistent/out.nc"], "directory '/nonexistent' does not exist"),
+        (["-o", "/proc/out.nc"], "cannot write '/proc/out.nc'"),  # a read-only place
+        (["-o", str(tmp_path / "r.nc"), "--store", "/proc/run.store"], "cannot be created"),
+    ]
+    for extra, message in cases:
+        assert cli.main(["run", "--case", "pendulum", "-n", "64", "--no-progress", *extra]) == 2
+        out, err = capsys.readouterr()
+        assert message in err and err.startswith("basinjax: error:"), err
+        assert "attractor" not in out and "trials/s" not in out  # nothing was run
+    monkeypatch.setitem(sys.modules, "zarr", None)  # the zarr extra not installed
+    zarr_out = str(tmp_path / "r.zarr")
+    argv = ["run", "--case", "pendulum", "-n", "64", "--no-progress", "-o", zarr_out]
+    assert cli.main(argv) == 2
+    assert 'pip install "basinjax[zarr]"' in capsys.readouterr().err
+    assert not (tmp_path / "r.zarr").exists()
+
+
+def test_plot_of_a_foreign_file_is_a_clear_error(tmp_path, capsys):
+    foreign = tmp_path / "other.nc"
+    foreign.write_bytes(b"not netcdf")
+    assert cli.main(["plot", str(foreign)]) == 2
+    assert "is not a basinjax result" in capsys.readouterr().err

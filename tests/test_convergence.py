@@ -54,3 +54,18 @@ def test_fast_path_agrees_with_diffrax_reference_path():
     assert discordant < n / 2
     diff = np.abs(ref.probability.values - fast.probability.values)
     assert np.all(diff <= 2.576 * np.sqrt(discordant) / n + 1e-12), (diff, discordant)
+
+
+def test_fast_sin_cos_agree_with_the_native_ones_trial_by_trial():
+    """Issue 12: the engine's vectorisable sin/cos (`basinjax.fastmath`) against the
+    native ones on the same 2,000 trials of Case 1: at least 99% of labels agree, and
+    the probabilities within a paired (McNemar) 99% bound on the discordant trials."""
+    model, ranges = CASES["duffing-case1"]
+    n = 2000
+    fast = bj.basin_stability(model, ranges, n, seed=4, progress=False, fast_math=True)
+    native = bj.basin_stability(model, ranges, n, seed=4, progress=False, fast_math=False)
+    assert list(fast.attractor.values) == list(native.attractor.values)
+    discordant = int((fast.label.values != native.label.values).sum())
+    assert discordant <= 0.01 * n
+    diff = np.abs(fast.probability.values - native.probability.values)
+    assert np.all(diff <= 2.576 * np.sqrt(discordant) / n + 1e-12), (diff, discordant)

@@ -65,3 +65,43 @@ def test_zarr_round_trip_is_lossless(result, tmp_path):
 def test_table_lists_attractors(result):
     text = bj.results.table(result)
     assert "FP" in text and "R+" not in text and "LC" in text and "total" in text
+
+
+def test_save_refuses_to_replace_what_is_not_a_result(result, tmp_path):
+    """Issue 11.6: an ordinary directory (or file) in the way is kept, unless asked."""
+    mine = tmp_path / "mine.zarr"
+    mine.mkdir()
+    (mine / "important.txt").write_text("keep me")
+    with pytest.raises(FileExistsError, match="not a basinjax result; pass overwrite=True"):
+        bj.save(result, mine)
+    assert (mine / "important.txt").read_text() == "keep me"
+    notes = tmp_path / "notes.nc"
+    notes.write_text("mine")
+    with pytest.raises(FileExistsError, match="not a basinjax result"):
+        bj.save(result, notes)
+    assert notes.read_text() == "mine"
+    bj.save(result, mine, overwrite=True)  # asked: replaced
+    assert not (mine / "important.txt").exists()
+    xr.testing.assert_identical(bj.open_result(mine), result)
+    bj.save(result.isel(trial=slice(0, 10)), mine)  # an earlier result: replaced
+    assert bj.open_result(mine).sizes["trial"] == 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["mine.zarr", "notes.nc"]  # no temp left
+
+
+def test_open_result_refuses_a_foreign_file(tmp_path):
+    """Issue 11.8: any netCDF is not a result."""
+    foreign = tmp_path / "other.nc"
+    xr.Dataset({"t": ("x", np.arange(3.0))}, attrs={"title": "someone else's"}).to_netcdf(foreign)
+    with pytest.raises(ValueError, match="is not a basinjax result.*basinjax-result-1"):
+        bj.open_result(foreign)
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        bj.open_result(tmp_path / "absent.nc")
+
+
+def test_counts_only_run_equals_the_full_run(result):
+    """Issue 11.10: keep_trials=False holds counts only, and they are the same counts."""
+    counts = bj.basin_stability(
+        bj.models.driven_pendulum(), PAPER_RANGES, 400, seed=7, progress=False, keep_trials=False
+    )
+    assert "trial" not in counts.dims
+    xr.testing.assert_identical(counts, result.drop_dims("trial"))

@@ -1,70 +1,170 @@
-"""Resumable runs: a run killed with SIGKILL resumes to exactly the uninterrupted result."""
+"""Resumable runs: a store never mixes runs, loses trials or hangs (issue 11, points 1-5).
 
-import os
+Every interrupted run here resumes to exactly the uninterrupted result
+(`xarray.testing.assert_identical`): labels, counts and the attractor table.
+"""
+
+import json
 import signal
 import subprocess
 import sys
 import textwrap
 import time
+import warnings
 
+import jax.numpy as jnp
+import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import basinjax as bj
 from basinjax.models.pendulum import PAPER_RANGES
-from basinjax.store import StoreMismatch
+from basinjax.store import INDEX, StoreInUse, StoreMismatch
 
-N, SEED = 1500, 21
+N, SEED = 3000, 21
 SMALL_BATCHES = {"chunk_size": 64, "lanes": 16}
 
+# A child process running the call under test; `slow_writes` makes every part write
+# take 0.3 s (a slow disk), so that a signal can be sent while one is in progress.
 SCRIPT = textwrap.dedent(
     f"""
-    import sys
+    import sys, time
+    import numpy as np
     import basinjax as bj
     from basinjax.models.pendulum import PAPER_RANGES
+    if sys.argv[2] == "slow_writes":
+        savez = np.savez
+        np.savez = lambda *a, **k: (time.sleep(0.3), savez(*a, **k))[1]
     bj.basin_stability(bj.models.driven_pendulum(), PAPER_RANGES, {N}, seed={SEED},
                        progress=False, store=sys.argv[1], **{SMALL_BATCHES!r})
     """
 )
 
 
+def _spawn(store, mode="plain"):
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, str(store), mode])
+
+
 def _parts(path):
-    return (
-        sorted(p for p in os.listdir(path) if p.startswith("part-") and p.endswith(".nc"))
-        if path.exists()
-        else []
+    return sorted(p.name for p in path.glob("part-*.npz")) if path.exists() else []
+
+
+def _listed(path):
+    f = path / INDEX
+    if not f.exists():
+        return []
+    return sorted(json.loads(line)["name"] for line in f.read_text().splitlines())
+
+
+def _resume(store):
+    return bj.basin_stability(
+        bj.models.driven_pendulum(),
+        PAPER_RANGES,
+        N,
+        seed=SEED,
+        progress=False,
+        store=store,
+        **SMALL_BATCHES,
     )
 
 
-def test_sigkill_then_resume_equals_uninterrupted(tmp_path):
+@pytest.fixture(scope="module")
+def fresh():
+    return bj.basin_stability(
+        bj.models.driven_pendulum(), PAPER_RANGES, N, seed=SEED, progress=False, **SMALL_BATCHES
+    )
+
+
+def _wait_for(cond, proc, timeout=300):
+    deadline = time.time() + timeout
+    while not cond() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.01)
+
+
+def test_sigkill_then_resume_equals_uninterrupted_and_a_second_writer_is_refused(tmp_path, fresh):
     store = tmp_path / "run.store"
-    proc = subprocess.Popen([sys.executable, "-c", SCRIPT, str(store)])
-    deadline = time.time() + 300
-    while len(_parts(store)) < 3 and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.05)
-    assert proc.poll() is None, "the run finished before it could be killed"
+    proc = _spawn(store)
+    _wait_for(lambda: len(_parts(store)) >= 3, proc)
+    assert proc.poll() is None, "the run finished before it could be interrupted"
+    # Issue 11.2: a second process on the same store is refused, not interleaved.
+    with pytest.raises(StoreInUse, match="in use by another process"):
+        _resume(store)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     written = _parts(store)
-    assert len(written) >= 3
-    model = bj.models.driven_pendulum()
-    resumed = bj.basin_stability(
-        model, PAPER_RANGES, N, seed=SEED, progress=False, store=store, **SMALL_BATCHES
-    )
+    resumed = _resume(store)  # the dead process's lock is gone with it
     assert len(_parts(store)) > len(written)  # it integrated the rest, not everything
-    fresh = bj.basin_stability(model, PAPER_RANGES, N, seed=SEED, progress=False, **SMALL_BATCHES)
     xr.testing.assert_identical(resumed, fresh)
-    # And a run of the complete store integrates nothing and gives the same again.
+    # A complete store integrates nothing and gives the same again.
     before = _parts(store)
-    again = bj.basin_stability(
-        model, PAPER_RANGES, N, seed=SEED, progress=False, store=store, **SMALL_BATCHES
-    )
-    assert _parts(store) == before
-    xr.testing.assert_identical(again, fresh)
+    xr.testing.assert_identical(_resume(store), fresh)
+    assert _parts(store) == before == _listed(store)
+
+
+def test_ctrl_c_during_a_part_write_exits_promptly_and_resumes(tmp_path, fresh):
+    """Issue 11.4: SIGINT while a part is being written (a `.tmp` file present)."""
+    store = tmp_path / "run.store"
+    proc = _spawn(store, "slow_writes")
+    _wait_for(lambda: len(_parts(store)) >= 2 and any(store.glob("*.tmp")), proc)
+    assert proc.poll() is None and any(store.glob("*.tmp"))
+    sent = time.time()
+    proc.send_signal(signal.SIGINT)
+    rc = proc.wait(timeout=60)  # a hang fails here, not the whole suite
+    assert time.time() - sent < 20 and rc != 0
+    assert not list(store.glob("*.tmp"))  # the write finished before the interrupt
+    assert _parts(store) == _listed(store)  # every part listed, every listed part there
+    xr.testing.assert_identical(_resume(store), fresh)
 
 
 def _snapshot(path):
-    return {p: (path / p).read_bytes() for p in sorted(os.listdir(path))}
+    return {p.name: p.read_bytes() for p in sorted(path.iterdir()) if p.name != ".lock"}
+
+
+def _oscillator(damping, stiffness, **extra):
+    def vf(t, y, a):
+        return jnp.stack([y[1], -damping * y[1] + stiffness * y[0] - y[0] ** 3])
+
+    return bj.ODEModel(vf, ("x", "v"), **extra)
+
+
+RANGES = {"x": (-2.0, 2.0), "v": (-2.0, 2.0)}
+
+
+def test_a_store_identifies_the_models_code_and_array_args(tmp_path):
+    """Issue 11.1: a store of one vector field refuses another, even half-written."""
+    store = tmp_path / "s"
+    vf_a = _oscillator(0.3, 1.0)
+    res_a = bj.basin_stability(vf_a, RANGES, 200, progress=False, store=store, **SMALL_BATCHES)
+    assert res_a.sizes["attractor"] == 4  # two wells, then unresolved and diverged
+    for part in _parts(store)[::2]:  # an interrupted run: half the parts gone
+        (store / part).unlink()
+    before = _snapshot(store)
+    vf_b = _oscillator(0.6, 4.0)
+    with pytest.raises(StoreMismatch, match="code_vector_field"):
+        bj.basin_stability(vf_b, RANGES, 200, progress=False, store=store, **SMALL_BATCHES)
+    assert _snapshot(store) == before
+    # Array-valued args, and arrays captured from outside, are compared by value.
+    arr = tmp_path / "a"
+
+    def with_c(c):
+        vf = lambda t, y, a: jnp.stack([y[1], -a["c"][0] * y[1] + y[0] - y[0] ** 3])  # noqa: E731
+        return bj.ODEModel(vf, ("x", "v"), args={"c": jnp.array(c)})
+
+    bj.basin_stability(with_c([0.3, 1.0]), RANGES, 16, progress=False, store=arr, max_blocks=48)
+    with pytest.raises(StoreMismatch, match="args"):
+        bj.basin_stability(with_c([0.3, 2.0]), RANGES, 16, progress=False, store=arr, max_blocks=48)
+    closed = tmp_path / "c"
+
+    def capturing(c):
+        k = jnp.array(c)
+        return bj.ODEModel(lambda t, y, a: jnp.stack([y[1], -k[0] * y[1] - y[0]]), ("x", "v"))
+
+    short = {"progress": False, "store": closed, "max_blocks": 48}
+    bj.basin_stability(capturing([0.3]), RANGES, 16, **short)
+    with pytest.raises(StoreMismatch, match="code_vector_field"):
+        bj.basin_stability(capturing([0.4]), RANGES, 16, **short)
 
 
 def test_store_of_another_run_is_refused_untouched(tmp_path):
@@ -85,19 +185,115 @@ def test_store_of_another_run_is_refused_untouched(tmp_path):
     assert _snapshot(store) == before
 
 
-def test_damaged_or_foreign_store_is_refused_untouched(tmp_path):
+def _small(store, **kw):
+    return bj.basin_stability(
+        bj.models.driven_pendulum(), PAPER_RANGES, 300, seed=3, progress=False, store=store,
+        **SMALL_BATCHES, **kw,
+    )  # fmt: skip
+
+
+def test_a_missing_part_is_found_and_its_trials_integrated_again(tmp_path):
+    """Issue 11.3: deleting a part from the middle; names never collide."""
     store = tmp_path / "s"
-    model = bj.models.driven_pendulum()
-    bj.basin_stability(model, PAPER_RANGES, 100, seed=1, progress=False, store=store)
+    full = _small(store)
+    names = _parts(store)
+    assert len(names) >= 4
+    (store / names[len(names) // 2]).unlink()
+    kept = _snapshot(store)
+    with pytest.warns(UserWarning, match=r"lacks 1 part\(s\) it lists .* will be integrated again"):
+        resumed = _small(store)
+    xr.testing.assert_identical(resumed, full)
+    after = _snapshot(store)
+    assert all(after[k] == v for k, v in kept.items() if k.startswith("part-"))  # none replaced
+    assert _parts(store) == _listed(store)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # complete again: no warning, nothing integrated
+        xr.testing.assert_identical(_small(store), full)
+    assert _snapshot(store) == after
+
+
+def test_a_part_written_but_not_listed_is_kept(tmp_path):
+    """A crash between a part's rename and its index line: the part is verified, kept."""
+    store = tmp_path / "s"
+    full = _small(store)
+    lines = (store / INDEX).read_text().splitlines(keepends=True)
+    (store / INDEX).write_text("".join(lines[:-1]) + lines[-1][:10])  # torn last line
+    parts = _parts(store)
+    xr.testing.assert_identical(_small(store), full)
+    assert _parts(store) == parts == _listed(store)
+
+
+def test_values_changed_inside_a_valid_part_are_refused(tmp_path):
+    """Issue 11.5: two trials' features swapped in a readable part."""
+    store = tmp_path / "s"
+    _small(store)
     part = store / _parts(store)[0]
-    part.write_bytes(part.read_bytes()[:200])  # truncated, as by a failing disk
+    with np.load(part) as z:
+        arrays = dict(z)
+    arrays["features"][[0, 1]] = arrays["features"][[1, 0]]
+    with open(part, "wb") as fh:
+        np.savez(fh, **arrays)
     before = _snapshot(store)
+    with pytest.raises(StoreMismatch, match="do not match its checksum"):
+        _small(store)
+    part.write_bytes(part.read_bytes()[:200])  # truncated, as by a failing disk
     with pytest.raises(StoreMismatch, match="damaged"):
-        bj.basin_stability(model, PAPER_RANGES, 100, seed=1, progress=False, store=store)
-    assert _snapshot(store) == before
+        _small(store)
+    assert set(_snapshot(store)) == set(before)
+
+
+def test_counts_only_with_a_store_keeps_the_trials_on_disk(tmp_path):
+    """Issue 11.10: keep_trials=False holds counts only; the store has every trial,
+    and the same call with keep_trials=True reads them back without integrating."""
+    store = tmp_path / "s"
+    counts = _small(store, keep_trials=False)
+    assert "trial" not in counts.dims
+    with pytest.raises(ValueError, match="holds counts only"):
+        bj.histogram_1d(counts, "theta")
+    parts = _snapshot(store)
+    full = _small(store)
+    assert _snapshot(store) == parts  # nothing integrated
+    xr.testing.assert_identical(full, _small(tmp_path / "other"))
+    xr.testing.assert_identical(counts, full.drop_dims("trial"))
+
+
+def test_foreign_directory_is_refused_untouched(tmp_path):
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
     with pytest.raises(StoreMismatch, match="not a basinjax store"):
-        bj.basin_stability(model, PAPER_RANGES, 100, seed=1, progress=False, store=foreign)
+        _small(foreign)
     assert _snapshot(foreign) == {"notes.txt": b"mine"}
+
+
+@settings(
+    max_examples=4,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture],
+)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from([signal.SIGKILL, signal.SIGINT]),
+            st.integers(0, 20),  # parts written by this process before the signal
+            st.floats(0.0, 0.05),  # and then a moment more
+        ),
+        min_size=1,
+        max_size=3,
+    )
+)
+def test_interrupted_at_random_moments_resumes_identically(tmp_path_factory, fresh, plan):
+    """SIGKILL or SIGINT at random moments of a run (after a random number of parts
+    and a random fraction of the next), resumed each time in a new process, then
+    finished here: always the uninterrupted result."""
+    store = tmp_path_factory.mktemp("prop") / "run.store"
+    for sig, parts, extra in plan:
+        start = len(_parts(store))
+        proc = _spawn(store)
+        _wait_for(lambda: len(_parts(store)) >= start + parts, proc)  # noqa: B023
+        time.sleep(extra)
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        proc.wait(timeout=60)
+    xr.testing.assert_identical(_resume(store), fresh)

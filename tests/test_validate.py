@@ -31,9 +31,17 @@ MODEL = bj.models.duffing_pendulum()
         (
             {**PAPER_RANGES, "x": "wide"},
             TypeError,
-            r"`ranges\['x'\]` must be \(low, high\)",
+            r"`ranges\['x'\]` must be a \(low, high\)",
         ),
         ([(-1, 1)] * 4, TypeError, r"`ranges` must be a dict"),
+        # Lax conversions that used to pass (issue 11.11): a string read as two digits,
+        # strings and bools read as numbers, an unordered set, an infinite width.
+        ({**PAPER_RANGES, "x": "05"}, TypeError, r"`ranges\['x'\]` must be a \(low, high\)"),
+        ({**PAPER_RANGES, "x": ("0", "1")}, TypeError, r"`ranges\['x'\]`"),
+        ({**PAPER_RANGES, "x": (False, True)}, TypeError, r"`ranges\['x'\]`"),
+        ({**PAPER_RANGES, "x": {3.0, 0.0}}, TypeError, r"`ranges\['x'\]`"),
+        ({**PAPER_RANGES, "x": True}, TypeError, r"`ranges\['x'\]`"),
+        ({**PAPER_RANGES, "x": (-1e308, 1e308)}, ValueError, r"finite width"),
     ],
 )
 def test_bad_ranges_are_named(ranges, error, match):
@@ -106,3 +114,32 @@ def test_event_surfaces_are_checked_when_the_model_is_made():
         f, ("x", "v"), events=lambda y, a: jnp.stack([1 - y[0], 1 + y[0]]), reset=reset
     )
     assert two.n_events == 2 and bj.ODEModel(f, ("x", "v")).n_events == 0
+
+
+def test_names_none_is_named():
+    with pytest.raises(TypeError, match="`names` must be a sequence of str; got None"):
+        bj.ODEModel(lambda t, y, a: y, None)
+
+
+def test_nan_parameters_are_named():
+    with pytest.raises(ValueError, match=r"`args\['T'\]` of driven_pendulum must be finite"):
+        bj.models.driven_pendulum(T=math.nan)
+    with pytest.raises(ValueError, match=r"`args\['T'\]`"):
+        bj.models.driven_pendulum().with_args(T=math.inf)
+    with pytest.raises(ValueError, match="`values` must be finite"):
+        bj.sweep(bj.models.driven_pendulum(), "T", [0.5, math.nan], {"theta": 0, "omega": 0}, 4)
+    with pytest.raises(TypeError, match="`values` must hold real numbers"):
+        bj.sweep(bj.models.driven_pendulum(), "T", ["0.5"], {"theta": 0, "omega": 0}, 4)
+
+
+def test_numpy_scalars_and_arrays_are_still_ranges():
+    import numpy as np
+
+    ranges = {**PAPER_RANGES, "x": np.array([-1.0, 1.0]), "xdot": np.float64(0.5)}
+    res = bj.basin_stability(MODEL, ranges, 4, progress=False, max_blocks=48)
+    assert float(res.x.min()) >= -1 and float(res.xdot.min()) == 0.5
+
+
+def test_memory_beyond_the_machine_is_refused_naming_n():
+    with pytest.raises(ValueError, match=r"`n` = 1,000,000,000,000 needs about .* GiB"):
+        bj.basin_stability(MODEL, PAPER_RANGES, 10**12, progress=False)

@@ -71,6 +71,18 @@ high torque the impact states of a periodic orbit repeat only to ~1e-4 (measured
 Tmax = 650)."""
 
 
+def derived(p) -> dict:
+    """Eq. 8 and the restitution law: the quantities the equations use, from the
+    independent parameters in `args` (so that varying any arg does what it says):
+    L = L0 - lr, lc = lc0 - lr, Bb = Bb0 - M L0^2 + M L^2, and e, the factor of the
+    relative velocity at impact, e = k ** restitution_exponent (1/2: the energy reading,
+    e = sqrt(k); 1: the velocity reading, e = k)."""
+    L, lc = p["L0"] - p["lr"], p["lc0"] - p["lr"]
+    Bb = p["Bb0"] - p["M"] * p["L0"] ** 2 + p["M"] * L**2
+    e = p["k"] ** p["restitution_exponent"]
+    return {**p, "L": L, "lc": lc, "Bb": Bb, "e": e}
+
+
 def _parts(y, p):
     phi1, phi2, w1, w2 = y
     D = phi2 - phi1
@@ -83,6 +95,7 @@ def _wrap(a):
 
 
 def vector_field(t, y, p):
+    p = derived(p)
     phi1, phi2, w1, w2, D, c = _parts(y, p)
     # The motor acts near the bottom whatever the number of turns: wrap phi1 first.
     bottom = _wrap(phi1)
@@ -117,6 +130,7 @@ def inside(y, p):
 
 def momentum(y, p):
     """Eq. 14: angular momentum about the bell's axis."""
+    p = derived(p)
     phi1, phi2, w1, w2, D, c = _parts(y, p)
     a = p["Bb"] + p["m"] * p["lc"] ** 2 + c * jnp.cos(D)
     b = p["Bc"] + c * jnp.cos(D)
@@ -125,6 +139,7 @@ def momentum(y, p):
 
 def energy(y, p):
     """Kinetic plus potential energy (conserved for Tmax = Db = Dc = 0, between impacts)."""
+    p = derived(p)
     phi1, phi2, w1, w2, D, c = _parts(y, p)
     kinetic = 0.5 * (p["Bb"] + p["m"] * p["lc"] ** 2) * w1**2 + c * jnp.cos(D) * w1 * w2
     kinetic = kinetic + 0.5 * p["Bc"] * w2**2
@@ -134,6 +149,7 @@ def energy(y, p):
 
 def impact(y, j, p):
     """Eqs. 13-14: new velocities after an impact (j: which surface was reached)."""
+    p = derived(p)
     phi1, phi2, w1, w2, D, c = _parts(y, p)
     a = p["Bb"] + p["m"] * p["lc"] ** 2 + c * jnp.cos(D)
     b = p["Bc"] + c * jnp.cos(D)
@@ -227,22 +243,21 @@ def church_bell(
         raise ValueError(f"the bell's moment of inertia Bb = {Bb:.4g} (Eq. 8) must be positive.")
     if (Bb + m * lc**2) * Bc - (m * lc * l) ** 2 <= 0:
         raise ValueError("the mass matrix of Eqs. 11-12 is not positive definite for these values.")
-    e = math.sqrt(k) if restitution == "energy" else k
     values = dict(
         Tmax=Tmax,
         M=M,
         m=m,
-        Bb=Bb,
+        Bb0=Bb0,
         Bc=Bc,
-        L=L,
-        lc=lc,
+        L0=L0,
+        lc0=lc0,
         l=l,
         alpha=alpha,
         Dc=Dc,
         Db=Db,
         k=k,
-        e=e,
         lr=lr,
+        restitution_exponent=0.5 if restitution == "energy" else 1.0,
     )
     args = {key: jnp.asarray(float(v)) for key, v in values.items()}
     return ODEModel(

@@ -1,0 +1,72 @@
+"""What decides a run's result, as short hashes: the model's code and its parameters.
+
+A store (`basinjax.store`) records these and refuses a run whose model differs. The
+code of each model function is identified by its jaxpr, traced for one abstract state
+with the model's `args` closed over: the same computation gives the same jaxpr
+whatever its source looks like, and a different one (another coefficient, another
+term, another array captured from outside) gives another. Arrays captured as
+constants are hashed by value.
+"""
+
+import hashlib
+import re
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+# Object addresses can appear in printed jaxprs (e.g. a custom_jvp rule's repr) and
+# differ between processes: they carry no meaning for the computation.
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+
+def _hash(parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        h.update(p if isinstance(p, bytes) else str(p).encode())
+        h.update(b"\0")
+    return h.hexdigest()[:16]
+
+
+def _array_bytes(leaf) -> list:
+    arr = np.asarray(leaf)
+    if arr.dtype == object:  # not an array (a string, a function): its repr
+        return [repr(leaf)]
+    return [arr.dtype.str, arr.shape, np.ascontiguousarray(arr).tobytes()]
+
+
+def tree_hash(tree) -> str:
+    """Hash of a pytree's structure and of every leaf by value."""
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    parts = [str(treedef)]
+    for leaf in leaves:
+        parts += _array_bytes(leaf)
+    return _hash(parts)
+
+
+def _code_hash(fn, *abstract) -> str:
+    closed = jax.make_jaxpr(fn)(*abstract)
+    parts = [_ADDRESS.sub("", str(closed.jaxpr))]
+    for c in closed.consts:
+        parts += _array_bytes(c)
+    return _hash(parts)
+
+
+def model_identity(model, dtype) -> dict[str, str]:
+    """`{"code_<function>": hash, "args": hash}` for every function the model has."""
+    y = jax.ShapeDtypeStruct((model.dim,), dtype)
+    t = jax.ShapeDtypeStruct((), dtype)
+    a = model.args
+    out = {
+        "args": tree_hash(a),
+        "code_vector_field": _code_hash(lambda t, y: model.vector_field(t, y, a), t, y),
+    }
+    if model.events is not None:
+        j = jax.ShapeDtypeStruct((), jnp.int32)
+        out["code_events"] = _code_hash(lambda y: model.events(y, a), y)
+        out["code_reset"] = _code_hash(lambda y, j: model.reset(y, j, a), y, j)
+    if model.constraint is not None:
+        out["code_constraint"] = _code_hash(lambda y: model.constraint(y, a), y)
+    if model.section is not None:
+        out["code_section"] = _code_hash(lambda y: model.section(y, a), y)
+    return out
