@@ -79,6 +79,141 @@ def numba_kernel():
     return solve
 
 
+# fdlibm's kernels and one Cody-Waite round, as in basinjax/fastmath.py: arithmetic
+# only, so that LLVM vectorises the loop over lanes (math.sin/cos would not).
+_S = (
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+)
+_C = (
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+)
+_INVPIO2, _PIO2_1, _PIO2_1T = (
+    6.36619772367581382433e-01,
+    1.57079632673412561417,
+    6.07710050650619224932e-11,
+)  # noqa: E501
+# fmt: skip
+
+
+def _sincos(x):
+    n = math.floor(x * _INVPIO2 + 0.5)
+    y = (x - n * _PIO2_1) - n * _PIO2_1T
+    z = y * y
+    s = y + y * z * (_S[0] + z * (_S[1] + z * (_S[2] + z * (_S[3] + z * (_S[4] + z * _S[5])))))
+    c = (
+        1.0
+        - 0.5 * z
+        + z * z * (_C[0] + z * (_C[1] + z * (_C[2] + z * (_C[3] + z * (_C[4] + z * _C[5])))))
+    )  # noqa: E501
+    q = n - 4.0 * math.floor(0.25 * n)
+    sin = s if q == 0 else (c if q == 1 else (-s if q == 2 else -c))
+    cos = c if q == 0 else (-s if q == 1 else (-c if q == 2 else s))
+    return sin, cos
+
+
+def numba_simd_kernel(lanes: int = 512):
+    """The same integration as `numba_kernel`, lanes innermost: each thread takes
+    `lanes` trials at a time and every stage is a loop over them with the polynomial
+    sin/cos above, which LLVM vectorises. The limit reference for basinjax's engine."""
+    import numba
+
+    sincos = numba.njit(inline="always")(_sincos)
+
+    @numba.njit(inline="always")
+    def stage(t, x, p, xd, pd, kx, kp, kxd, kpd, f, om, a, b, c, d, h):
+        force = f * math.cos(om * t)  # one scalar per stage, shared by the lanes
+        for i in range(x.shape[0]):
+            s, co = sincos(p[i])
+            r1 = force + a * pd[i] * pd[i] * co - x[i] - b * x[i] ** 3 - c * xd[i]
+            r2 = -d * s - h * pd[i]
+            det = 1.0 - a * s * s
+            kx[i], kp[i] = xd[i], pd[i]
+            kxd[i], kpd[i] = (r1 + a * s * r2) / det, (r2 + s * r1) / det
+
+    @numba.njit(parallel=True, fastmath=False)
+    def run(y0, f, om, a, b, c, d, h, periods, spp, last):
+        n = y0.shape[0]
+        swing = np.empty(n)
+        T = 2 * math.pi / om
+        dt = T / spp
+        for g in numba.prange((n + lanes - 1) // lanes):
+            lo_i, hi_i = g * lanes, min(n, (g + 1) * lanes)
+            Y = y0[lo_i:hi_i].T.copy()
+            K = np.empty((4, 4, hi_i - lo_i))
+            Z = np.empty_like(Y)
+            lo, hi = np.full(hi_i - lo_i, 1e300), np.full(hi_i - lo_i, -1e300)
+            for k in range(periods):
+                for j in range(spp):
+                    t = k * T + j * dt
+                    stage(
+                        t,
+                        Y[0],
+                        Y[1],
+                        Y[2],
+                        Y[3],
+                        K[0, 0],
+                        K[0, 1],
+                        K[0, 2],
+                        K[0, 3],
+                        f,
+                        om,
+                        a,
+                        b,
+                        c,
+                        d,
+                        h,
+                    )  # noqa: E501
+                    for r in range(1, 4):
+                        w = dt if r == 3 else dt / 2
+                        for v in range(4):
+                            for i in range(Y.shape[1]):
+                                Z[v, i] = Y[v, i] + w * K[r - 1, v, i]
+                        tt = t + (dt if r == 3 else dt / 2)
+                        stage(
+                            tt,
+                            Z[0],
+                            Z[1],
+                            Z[2],
+                            Z[3],
+                            K[r, 0],
+                            K[r, 1],
+                            K[r, 2],
+                            K[r, 3],
+                            f,
+                            om,
+                            a,
+                            b,
+                            c,
+                            d,
+                            h,
+                        )  # noqa: E501
+                    for v in range(4):
+                        for i in range(Y.shape[1]):
+                            Y[v, i] += (
+                                dt / 6 * (K[0, v, i] + 2 * K[1, v, i] + 2 * K[2, v, i] + K[3, v, i])
+                            )  # noqa: E501
+                    if k >= periods - last:
+                        for i in range(Y.shape[1]):
+                            lo[i], hi[i] = min(lo[i], Y[1, i]), max(hi[i], Y[1, i])
+            swing[lo_i:hi_i] = hi - lo
+        return swing
+
+    def solve(y0):
+        return run(y0, *P.values(), PERIODS, SPP, LAST)
+
+    return solve
+
+
 def scipy_solve(y0):
     from scipy.integrate import solve_ivp
 

@@ -3,6 +3,7 @@
     python benchmarks/run.py                 # everything that fits in ~10 minutes
     python benchmarks/run.py --only numba    # one measurement
     python benchmarks/run.py --large         # scaling up to n = 1e6 too
+    python benchmarks/run.py --paper         # Case 1 at the paper's 2.5 million trials
 
 Every measurement runs in its own process (so that peak memory is its own) on the
 same machine, one after the other. Results go to benchmarks/results.json and a
@@ -74,6 +75,12 @@ def one_basinjax(case: str, n: int) -> dict:
         },
         "first_attractor": str(name),
         "mean_periods": float(res.blocks.mean()),
+        # Trajectory-steps per second and core: the blocks integrated, times the RK4
+        # steps a block, over the warm call's time (Case 1: one period = 64 steps).
+        "steps_per_s_per_core": float(res.blocks.sum())
+        * res.attrs["setting_steps_per_period"]
+        / second
+        / (os.cpu_count() or 1),
         "peak_mb": _peak_mb(),
     }
 
@@ -96,6 +103,53 @@ def one_numba(n: int) -> dict:
         "n": n,
         "trials_per_s_warm": n / el,
         "probability": {"I": float((swing < 0.05).mean())},
+        "peak_mb": _peak_mb(),
+    }
+
+
+def one_numba_simd(n: int) -> dict:
+    """The lanes-innermost numba kernel with vectorisable sin/cos (`baselines.py`)."""
+    sys.path.insert(0, str(HERE))
+    import baselines
+
+    y0 = baselines.initial_conditions(n)
+    solve = baselines.numba_simd_kernel()
+    solve(y0[:2])  # compile
+    t0 = time.perf_counter()
+    swing = solve(y0)
+    el = time.perf_counter() - t0
+    import numba
+
+    steps = n * baselines.PERIODS * baselines.SPP
+    return {
+        "what": f"numba SIMD RK4 (lanes innermost, polynomial sin/cos), "
+        f"{numba.get_num_threads()} threads",
+        "n": n,
+        "trials_per_s_warm": n / el,
+        "steps_per_s_per_core": steps / el / numba.get_num_threads(),
+        "probability": {"I": float((swing < 0.05).mean())},
+        "peak_mb": _peak_mb(),
+    }
+
+
+def one_paper(n: int, store: str) -> dict:
+    """Case 1 at the paper's n with a progress bar and a store (resumable)."""
+    import basinjax as bj
+    from basinjax.models import duffing
+
+    model = bj.models.duffing_pendulum(**duffing.CASES[1])
+    t0 = time.perf_counter()
+    res = bj.basin_stability(model, duffing.PAPER_RANGES, n, seed=0, store=store, keep_trials=False)
+    el = time.perf_counter() - t0
+    r = res.sel(attractor="I")
+    return {
+        "what": f"basinjax Case 1 at n = {n:,}, store {store}",
+        "n": n,
+        "seconds": el,
+        "trials_per_s": n / el,
+        "P_I": float(r.probability),
+        "P_I_interval": [float(r.ci_low), float(r.ci_high)],
+        "P_I_stderr": float(r.stderr),
         "peak_mb": _peak_mb(),
     }
 
@@ -206,6 +260,8 @@ def _child(args) -> dict:
         return one_basinjax(rest[0] if rest else "1", n or 4000)
     if kind == "numba":
         return one_numba(n or 2000)
+    if kind == "simd":
+        return one_numba_simd(n or 8000)
     if kind == "scipy":
         return one_scipy(n or 6)
     if kind == "pybasin":
@@ -283,6 +339,13 @@ def main():
     p.add_argument("--large", action="store_true", help="scaling up to n = 1e6")
     p.add_argument("--no-pybasin", action="store_true")
     p.add_argument(
+        "--paper",
+        action="store_true",
+        help="Case 1 at the paper's 2.5 million trials (--n to change), with a progress "
+        "bar and a store (--store, default paper.store: rerun to resume); writes paper.json",
+    )
+    p.add_argument("--store", default="paper.store", help=argparse.SUPPRESS)
+    p.add_argument(
         "--memory",
         action="store_true",
         help="peak memory at n = 1e4 and 1e6 with trials cut at 48 periods (~10 min)",
@@ -293,6 +356,11 @@ def main():
         return
     if args.only:
         print(json.dumps(_spawn(args.only, args.n), indent=1))
+        return
+    if args.paper:  # in this process: the progress bar is the point
+        out = one_paper(args.n or 2_500_000, args.store)
+        (HERE / "paper.json").write_text(json.dumps(out, indent=1))
+        print(json.dumps(out, indent=1))
         return
     if args.memory:
         rows = [_spawn("memory", n) for n in (10_000, 1_000_000)]
@@ -310,6 +378,7 @@ def main():
     }
     results["basinjax_case1"] = _spawn("basinjax:1", 4000)
     results["numba_case1"] = _spawn("numba", 2000)
+    results["numba_simd_case1"] = _spawn("simd", 8000)
     results["scipy_case1"] = _spawn("scipy", 6)
     # The pendulum twice, in fresh processes sharing a new compilation cache: the very
     # first run (everything compiled) and a second run (the persistent cache warm).
@@ -347,6 +416,7 @@ def _table(r) -> str:
     row("basinjax Case 1 (warm)", b)
     row("basinjax Case 1 (cold, with compile)", b, "trials_per_s_cold")
     row("numba RK4 baseline, all cores", nb)
+    row("numba SIMD RK4 (lanes innermost), all cores", r.get("numba_simd_case1", {}))
     row("scipy solve_ivp per trajectory", sp)
     row("basinjax damped pendulum (warm)", bp, att="FP")
     bf = r.get("basinjax_pendulum_fresh_cache", {})
@@ -360,6 +430,14 @@ def _table(r) -> str:
             f"{b['trials_per_s_warm'] / nb['trials_per_s_warm']:.2f}x"
         )
         lines.append(f"basinjax / scipy: {b['trials_per_s_warm'] / sp['trials_per_s_warm']:.0f}x")
+    simd = r.get("numba_simd_case1", {})
+    if "steps_per_s_per_core" in simd and "steps_per_s_per_core" in b:
+        lines.append(
+            "trajectory-steps/s per core: basinjax "
+            f"{b['steps_per_s_per_core'] / 1e6:.1f} M, numba SIMD "
+            f"{simd['steps_per_s_per_core'] / 1e6:.1f} M "
+            f"({b['steps_per_s_per_core'] / simd['steps_per_s_per_core']:.2f}x)"
+        )
     if "trials_per_s_end_to_end" in pb and "trials_per_s_cold" in bp:
         ref = pb["trials_per_s_end_to_end"]
         for what, d, key in (
