@@ -44,7 +44,7 @@ def per_trial_bytes(model: ODEModel, keep_trials: bool) -> float:
     conditions while it runs and again in the result Dataset (keep_trials), or just
     the one bit that says it is done (counts only)."""
     if keep_trials:
-        while_running = 8 + 8 + 8 + 8 * model.dim + 8  # + the pending indices
+        while_running = 8 + 8 + 8 + 8 * model.dim  # label, status, blocks, initial
         in_result = 8 + 1 + 8 + 8 + 8 * model.dim  # label, status, blocks, trial, coords
         return while_running + in_result + 1 / 8
     return 1 / 8
@@ -299,6 +299,10 @@ def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, b
     order while the workers go on. Ctrl-C (or any error) sets `stop`: each worker
     returns after its current call, the trials finished so far are still taken (and
     stored), and the interrupt is raised."""
+    first = next(queues, None)
+    if first is None:  # a complete store: nothing to integrate, nothing to compile
+        return
+    queues = itertools.chain([first], queues)
     W = len(devices)
     pools = [jax.device_put(integrate.empty_pool(model, s_run, dtype), d) for d in devices]
     inbox = [queue_mod.Queue() for _ in range(W)]

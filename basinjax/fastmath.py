@@ -6,14 +6,14 @@ vectorise across an array, while plain arithmetic does (measured on the 2-core
 AVX-512 machine, `benchmarks/README.md`; `exp`, `tanh` and `sqrt` are vectorised
 natively, so they are left alone). Here the two are built from arithmetic only,
 branch-free with `jnp.where` selects: fdlibm's first Cody-Waite round by pi/2 (33 +
-53 bits) and its minimax kernels with the reduction's tail.
+53 bits) and its minimax kernels.
 
 - `sin`, `cos`: drop-in replacements on float64 arrays (other dtypes go to the
   native functions), within 2 ulp of the native ones over the whole float64 domain
   (`tests/test_fastmath.py`). Arguments the one round cannot reduce exactly enough
-  (beyond 2^19 pi/2, infinities, or within |n| 2^-20 of a multiple n pi/2, about one
-  evaluation in a million) are computed by the native function instead, for the
-  whole array, by a `lax.cond`; 0, -0, subnormals and nan come out as natively.
+  (beyond 2^19 pi/2, infinities, subnormals, or within |n| 2^-28 of a multiple
+  n pi/2, about one evaluation in 10^8) are computed by the native function instead,
+  for the whole array, by a `lax.cond`; 0, -0 and nan come out as natively.
 - `vectorized(fn)`: `fn` with every float64 `sin` and `cos` in its jaxpr (nested
   `jit`s included) replaced; everything else is evaluated as it was. If any argument
   needs the native function, the whole of `fn` is evaluated natively, by one
@@ -68,7 +68,7 @@ _MEDIUM = 2.0**19 * np.pi / 2  # below this, n * _PIO2_1 is exact
 def _reduce(x):
     """x = n pi/2 + y, |y| <= ~pi/4: (n, y) and whether y is exact enough.
 
-    fdlibm's first round (pi/2 as 33 + 53 bits: y's absolute error ~1e-26 |n|),
+    fdlibm's first round (pi/2 as 33 + 53 bits: y's absolute error below 1e-24 |n|),
     with no data-dependent branch. Where that is not enough for 2 ulp (x within
     |n| 2^-28 of a multiple n pi/2: about one evaluation in 10^8), beyond 2^19 pi/2,
     for infinities, and where XLA's CPU arithmetic would flush a subnormal x to 0,
