@@ -426,9 +426,7 @@ def _same_orbit(model, s, descs: list[dict], orbits: list) -> list[int]:
                 continue
             if d["period"] != dj["period"] or d.get("events") != dj.get("events"):
                 continue
-            gap = np.asarray(
-                identify._wrap_angles(lay, o["section_states"] - np.array(d["refined_state"]))
-            )
+            gap = np.asarray(lay.wrap(o["section_states"] - np.array(d["refined_state"])))
             if np.min(np.max(np.abs(gap), axis=1)) < s.period_tol:
                 same[k] = j
                 break

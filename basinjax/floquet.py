@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import identify, integrate
+from . import integrate
 from .defaults import NEWTON_ITERATIONS, NEWTON_TOL
 from .model import ODEModel
 from .settings import Settings
@@ -112,7 +112,7 @@ def _rescaled(model: ODEModel, steps: int) -> ODEModel:
 
 
 def _wrap(model, d):
-    return identify._wrap_angles(integrate.Layout.of(model), d)
+    return integrate.Layout.of(model).wrap(d)
 
 
 @eqx.filter_jit

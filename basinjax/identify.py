@@ -79,14 +79,6 @@ def _sections(lay, ring):
     return ring[:, o:].reshape(ring.shape[0], lay.n_events, lay.dim)
 
 
-def _wrap_angles(lay, x):
-    """Wrap the angle components (last axis = state) to [-pi, pi)."""
-    if not lay.angles:
-        return x
-    is_angle = jnp.zeros((lay.dim,), bool).at[jnp.array(lay.angles)].set(True)
-    return jnp.where(is_angle, jnp.mod(x + jnp.pi, 2 * jnp.pi) - jnp.pi, x)
-
-
 def _section_test(lay, s: Settings, sec, hits, h):
     """Do the event states of the second half recur in the first? And their extremes.
 
@@ -98,10 +90,10 @@ def _section_test(lay, s: Settings, sec, hits, h):
     """
     first, second = sec[:h], sec[h:]  # (block, surface, state)
     had1, had2 = hits[:h] > 0, hits[h:] > 0  # (block, surface)
-    d = _wrap_angles(lay, second[:, None] - first[None, :])  # (b2, b1, surface, state)
+    d = lay.wrap(second[:, None] - first[None, :])  # (b2, b1, surface, state)
     close = jnp.all(jnp.abs(d) < s.settle_tol, axis=-1) & had1[None, :, :]
     recurs = jnp.all(~had2 | jnp.any(close, axis=1))
-    pts = _wrap_angles(lay, second)
+    pts = lay.wrap(second)
     big = jnp.asarray(jnp.inf, sec.dtype)
     lo = jnp.min(jnp.where(had2[:, :, None], pts, big), axis=0)
     hi = jnp.max(jnp.where(had2[:, :, None], pts, -big), axis=0)

@@ -44,6 +44,13 @@ class Layout(eqx.Module):
     def n_embed(self) -> int:
         return self.dim + len(self.angles)
 
+    def wrap(self, x):
+        """Wrap the angle components (last axis = state) to [-pi, pi)."""
+        if not self.angles:
+            return x
+        is_angle = jnp.zeros((self.dim,), bool).at[jnp.array(self.angles)].set(True)
+        return jnp.where(is_angle, jnp.mod(x + jnp.pi, 2 * jnp.pi) - jnp.pi, x)
+
     @property
     def n_record(self) -> int:
         return self.n_embed + 2 * self.dim + len(self.angles) + self.n_events * (1 + self.dim)

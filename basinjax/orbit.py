@@ -39,12 +39,9 @@ def _trace(model: ODEModel, s: Settings, Y: Float[Array, "lane state"], steps: i
     return out
 
 
-def _wrapped(model: ODEModel, d: np.ndarray) -> np.ndarray:
-    return np.asarray(identify._wrap_angles(integrate.Layout.of(model), d))
-
-
 def _analyse(model: ODEModel, s: Settings, y0, ys, hits, sv) -> dict:
     """Period, events per period and extremes of one step-resolved orbit (numpy)."""
+    lay = integrate.Layout.of(model)
     ys = np.concatenate([y0[None], ys])
     sv = np.concatenate([[np.asarray(model.section(y0, model.args))], sv])
     idx = np.flatnonzero((sv[:-1] > 0) & (sv[1:] <= 0)) + 1  # step after each return
@@ -52,12 +49,12 @@ def _analyse(model: ODEModel, s: Settings, y0, ys, hits, sv) -> dict:
         return {"period": 0, "period_time": float("nan")}
     frac = sv[idx - 1] / (sv[idx - 1] - sv[idx])
     t_ret = (idx - 1 + frac) * s.dt
-    y_ret = ys[idx - 1] + frac[:, None] * _wrapped(model, ys[idx] - ys[idx - 1])
+    y_ret = ys[idx - 1] + frac[:, None] * np.asarray(lay.wrap(ys[idx] - ys[idx - 1]))
     cum = np.concatenate([np.zeros((1, hits.shape[1])), np.cumsum(hits, axis=0)])
     per_return = np.diff(cum[idx], axis=0)  # events between consecutive returns
     y_ret, t_ret, idx = y_ret[1:], t_ret[1:], idx[1:]  # align with per_return
     for p in range(1, min(s.max_period, len(idx) // 2) + 1):
-        same_state = np.abs(_wrapped(model, y_ret[p:] - y_ret[:-p])) < s.period_tol
+        same_state = np.abs(np.asarray(lay.wrap(y_ret[p:] - y_ret[:-p]))) < s.period_tol
         same_events = per_return[p:] == per_return[:-p]
         if np.all(same_state) and np.all(same_events):
             span = slice(idx[-1 - p], idx[-1] + 1)

@@ -79,30 +79,9 @@ def numba_kernel():
     return solve
 
 
-# fdlibm's kernels and one Cody-Waite round, as in basinjax/fastmath.py: arithmetic
-# only, so that LLVM vectorises the loop over lanes (math.sin/cos would not).
-_S = (
-    -1.66666666666666324348e-01,
-    8.33333333332248946124e-03,
-    -1.98412698298579493134e-04,
-    2.75573137070700676789e-06,
-    -2.50507602534068634195e-08,
-    1.58969099521155010221e-10,
-)
-_C = (
-    4.16666666666666019037e-02,
-    -1.38888888888741095749e-03,
-    2.48015872894767294178e-05,
-    -2.75573143513906633035e-07,
-    2.08757232129817482790e-09,
-    -1.13596475577881948265e-11,
-)
-_INVPIO2, _PIO2_1, _PIO2_1T = (
-    6.36619772367581382433e-01,
-    1.57079632673412561417,
-    6.07710050650619224932e-11,
-)  # noqa: E501
-# fmt: skip
+# fdlibm's kernels and one Cody-Waite round, basinjax/fastmath.py's: arithmetic only,
+# so that LLVM vectorises the loop over lanes (math.sin/cos would not).
+from basinjax.fastmath import _C, _INVPIO2, _PIO2_1, _PIO2_1T, _S  # noqa: E402
 
 
 def _sincos(x):

@@ -85,48 +85,31 @@ def one_basinjax(case: str, n: int) -> dict:
     }
 
 
-def one_numba(n: int) -> dict:
+def one_numba(n: int, simd: bool = False) -> dict:
+    """The scalar numba kernel, or (`simd`) the lanes-innermost one with vectorisable
+    sin/cos (`baselines.py`), on all cores."""
     sys.path.insert(0, str(HERE))
     import baselines
 
     y0 = baselines.initial_conditions(n)
-    solve = baselines.numba_kernel()
+    solve = baselines.numba_simd_kernel() if simd else baselines.numba_kernel()
     solve(y0[:2])  # compile
     t0 = time.perf_counter()
     swing = solve(y0)
     el = time.perf_counter() - t0
     import numba
 
+    kind = "SIMD RK4 (lanes innermost, polynomial sin/cos)" if simd else "RK4"
     return {
-        "what": f"numba RK4, {baselines.PERIODS} periods x {baselines.SPP} steps, "
+        "what": f"numba {kind}, {baselines.PERIODS} periods x {baselines.SPP} steps, "
         f"{numba.get_num_threads()} threads",
         "n": n,
         "trials_per_s_warm": n / el,
-        "probability": {"I": float((swing < 0.05).mean())},
-        "peak_mb": _peak_mb(),
-    }
-
-
-def one_numba_simd(n: int) -> dict:
-    """The lanes-innermost numba kernel with vectorisable sin/cos (`baselines.py`)."""
-    sys.path.insert(0, str(HERE))
-    import baselines
-
-    y0 = baselines.initial_conditions(n)
-    solve = baselines.numba_simd_kernel()
-    solve(y0[:2])  # compile
-    t0 = time.perf_counter()
-    swing = solve(y0)
-    el = time.perf_counter() - t0
-    import numba
-
-    steps = n * baselines.PERIODS * baselines.SPP
-    return {
-        "what": f"numba SIMD RK4 (lanes innermost, polynomial sin/cos), "
-        f"{numba.get_num_threads()} threads",
-        "n": n,
-        "trials_per_s_warm": n / el,
-        "steps_per_s_per_core": steps / el / numba.get_num_threads(),
+        "steps_per_s_per_core": n
+        * baselines.PERIODS
+        * baselines.SPP
+        / el
+        / numba.get_num_threads(),
         "probability": {"I": float((swing < 0.05).mean())},
         "peak_mb": _peak_mb(),
     }
@@ -261,7 +244,7 @@ def _child(args) -> dict:
     if kind == "numba":
         return one_numba(n or 2000)
     if kind == "simd":
-        return one_numba_simd(n or 8000)
+        return one_numba(n or 8000, simd=True)
     if kind == "scipy":
         return one_scipy(n or 6)
     if kind == "pybasin":
