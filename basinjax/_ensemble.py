@@ -88,12 +88,20 @@ def worker_devices(s: Settings) -> list:
     return [devices[w % len(devices)] for w in range(count)]
 
 
+def _ceil_div(a: int, b: int) -> int:
+    return -(-a // b)
+
+
 def shapes(s: Settings, n: int, workers: int) -> tuple[int, int]:
-    """(lanes, queue length) for `n` trials: never more lanes than ~trials/4 a worker."""
+    """(lanes, queue length) for `n` trials: never more lanes than ~trials/4 a worker,
+    and queues of equal length (a multiple of the lanes, at most `chunk_size`) so that
+    the round robin gives every worker the same share (n = 10,000 on two workers once
+    went as 8,192 and 1,808)."""
     per_worker = max(1, -(-n // workers))
     lanes = min(s.lanes, _pow2_at_least(max(1, per_worker // 4)))
-    queue = min(s.chunk_size, _pow2_at_least(per_worker))
-    return lanes, max(queue, lanes)
+    queues = _ceil_div(per_worker, s.chunk_size)  # per worker
+    queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes
+    return lanes, min(max(queue, lanes), max(s.chunk_size, lanes))
 
 
 class _Collector:

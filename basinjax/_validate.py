@@ -42,7 +42,7 @@ def check_seed(seed) -> int:
 def check_settings(s) -> None:
     for name in ("steps_per_period", "window", "max_period", "min_blocks"):
         check_positive_int(getattr(s, name), name)
-    for name in ("max_blocks", "lanes", "chunk_size", "max_attractors"):
+    for name in ("max_blocks", "judge_every", "lanes", "chunk_size", "max_attractors"):
         check_positive_int(getattr(s, name), name)
     for name in ("observe_blocks", "observe_batches", "lyapunov_blocks"):
         check_positive_int(getattr(s, name), name)
@@ -52,6 +52,13 @@ def check_settings(s) -> None:
         raise ValueError(
             "`observe_batches` must be even, at least 4, and divide `observe_blocks`; got "
             f"{s.observe_batches} batches of {s.observe_blocks} blocks."
+        )
+    if s.judge_every > s.window:
+        raise ValueError(f"`judge_every` ({s.judge_every}) must not exceed `window` ({s.window}).")
+    if s.observe_after % s.judge_every or s.observe_blocks % s.judge_every:
+        raise ValueError(
+            f"`judge_every` ({s.judge_every}) must divide `observe_after` ({s.observe_after}) "
+            f"and `observe_blocks` ({s.observe_blocks}): spans are judged at their ends."
         )
     for name in (
         "dt",

@@ -48,6 +48,13 @@ MIN_BLOCKS = 48
 """Blocks integrated before a trial may be declared settled (two windows). Guards
 against calling a trial settled while it passes slowly near a saddle orbit."""
 
+JUDGE_EVERY = 8
+"""Blocks between two settle tests of a trial (its block count is tested when it is a
+multiple of this). Judging costs as much as integrating a block of Case 1 (measured:
+the pool ran 1.75x faster per block with no judge); every 4th block costs a trial
+1.5 blocks more on average (~0.7% of Case 1's ~207). Must divide `OBSERVE_AFTER` and
+`OBSERVE_BLOCKS`; 1 judges every block."""
+
 MAX_BLOCKS = 3000
 """Blocks after which a trial that has not settled is labelled `unresolved`. For the
 Duffing-pendulum cases almost all trials settle within ~600 periods (the pendulum's

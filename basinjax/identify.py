@@ -214,25 +214,41 @@ def _batch_stats(x):
     return mean, jnp.std(x, axis=0, ddof=1) / jnp.sqrt(B)
 
 
-def observe(lay, s: Settings, acc: Accumulator, k, sample, residual):
-    """Add one block's embedded `sample` to the span; judge the span when it ends.
+def _span_position(s: Settings, k):
+    """(blocks into the spans (negative: before the first), position in the span)."""
+    j = k - 1 - s.observe_after
+    return j, jnp.mod(j, s.observe_blocks)
 
-    `k`: blocks integrated so far (this one included). Returns `(acc, irregular,
-    features)`: `irregular` only at the last block of a span whose statistics are
-    stationary and whose residual did not halve; `features` are the mean and mean
-    square of each embedded coordinate, then their standard errors.
+
+def accumulate(lay, s: Settings, acc: Accumulator, k, samples) -> Accumulator:
+    """Add the embedded `samples` of the blocks up to `k` (blocks so far, the last one
+    included; one row a block) to their batches of the current span. The rows never
+    straddle two spans (`judge_every` divides `observe_after` and `observe_blocks`);
+    a span's first block starts the sums afresh."""
+    B, M = s.observe_batches, s.observe_blocks
+    blocks = k - samples.shape[0] + 1 + jnp.arange(samples.shape[0])
+    j, pos = _span_position(s, blocks)
+    weight = jax.nn.one_hot(pos // (M // B), B, dtype=samples.dtype) * (j >= 0)[:, None]
+    keep = jnp.where((j[0] >= 0) & (pos[0] == 0), 0.0, 1.0)
+    return acc._replace(
+        s1=acc.s1 * keep + weight.T @ samples,
+        s2=acc.s2 * keep + weight.T @ samples**2,
+    )
+
+
+def observe(lay, s: Settings, acc: Accumulator, k, residual):
+    """Judge the span at its last block; note the residual a span starts from.
+
+    Called on judged blocks only (`Settings.judge_every` divides `observe_after` and
+    `observe_blocks`, so the block before a span and its last block are judged).
+    Returns `(acc, irregular, features)`: `irregular` only at the last block of a span
+    whose statistics are stationary and whose residual did not halve since the block
+    before the span; `features` are the mean and mean square of each embedded
+    coordinate, then their standard errors.
     """
     B, M = s.observe_batches, s.observe_blocks
-    j = k - 1 - s.observe_after  # position in the spans (negative: before the first)
-    pos = jnp.mod(j, M)
-    start, end = (j >= 0) & (pos == 0), (j >= 0) & (pos == M - 1)
-    batch = jax.nn.one_hot(pos // (M // B), B, dtype=sample.dtype)[:, None]
-    keep = jnp.where(start, 0.0, 1.0)
-    acc = Accumulator(
-        s1=acc.s1 * keep + batch * sample[None, :],
-        s2=acc.s2 * keep + batch * sample[None, :] ** 2,
-        residual0=jnp.where(start, residual, acc.residual0),
-    )
+    j, pos = _span_position(s, k)
+    end = (j >= 0) & (pos == M - 1)
     per = M // B
     mu1, mu2 = acc.s1 / per, acc.s2 / per
     (m1, e1), (m2, e2) = _batch_stats(mu1), _batch_stats(mu2)
@@ -244,6 +260,7 @@ def observe(lay, s: Settings, acc: Accumulator, k, sample, residual):
         stationary = stationary & jnp.all(gap <= 0)
     contracting = residual < 0.5 * acc.residual0
     irregular = end & stationary & ~contracting & jnp.isfinite(residual)
+    acc = acc._replace(residual0=jnp.where(end | (j == -1), residual, acc.residual0))
     return acc, irregular, jnp.concatenate([m1, m2, e1, e2])
 
 

@@ -79,8 +79,9 @@ class Pool(NamedTuple):
     idx: Int[Array, " lane"]
     y: Float[Array, "lane state"]
     k: Int[Array, " lane"]
-    ring: Float[Array, "lane window record"]
+    ring: Float[Array, "lane window record"]  # circular: slot clock % window is the newest
     acc: identify.Accumulator
+    clock: Int[Array, ""]  # blocks integrated by the pool (mod judge_every x window)
 
 
 class Finished(NamedTuple):
@@ -222,6 +223,7 @@ def empty_pool(model: ODEModel, s: Settings, dtype) -> Pool:
         k=np.zeros((L,), np.int32),
         ring=np.full((L, s.window, lay.n_record), np.nan, dtype),
         acc=identify.Accumulator(*(np.broadcast_to(a, (L, *a.shape)).copy() for a in one)),
+        clock=np.zeros((), np.int32),
     )
 
 
@@ -267,8 +269,10 @@ def run_queue(
         count=jnp.zeros((), jnp.int32),
     )
 
+    J, W = s.judge_every, s.window
     judge = jax.vmap(lambda ring: identify.judge(lay, s, ring))
     observe = jax.vmap(lambda *a: identify.observe(lay, s, *a))
+    accumulate = jax.vmap(lambda *a: identify.accumulate(lay, s, *a))
 
     def refill(pool, qpos):
         free = pool.idx < 0
@@ -276,43 +280,36 @@ def run_queue(
         src = qpos + rank
         take = free & (src < n_queue)
         src = jnp.clip(src, 0, Q - 1)
-        pool = Pool(
+        pool = pool._replace(
             idx=jnp.where(take, queue_idx[src], pool.idx),
             y=jnp.where(take[:, None], queue_y0[src], pool.y),
             k=jnp.where(take, 0, pool.k),
             ring=jnp.where(take[:, None, None], jnp.nan, pool.ring),
-            acc=pool.acc,  # reset by `observe` when a trial's first span begins
+            # acc: reset by `accumulate` when a trial's first span begins
         )
         return pool, qpos + jnp.sum(take, dtype=jnp.int32)
 
-    def cond(c):
-        pool, qpos, _, it = c
-        return ((qpos < n_queue) | (flush & jnp.any(pool.idx >= 0))) & (it < budget)
-
-    def body(c):
-        pool, qpos, out, it = c
-        pool, qpos = refill(pool, qpos)
-        y, rec = integrate_blocks(model, s, pool.k, pool.y)
-        ring = jnp.concatenate([pool.ring[:, 1:], rec[:, None]], axis=1)
-        k = pool.k + 1
-        settled, feats, disc, residual = judge(ring)
-        acc, irregular, stats = observe(pool.acc, k, rec[:, : lay.n_embed], residual)
-        active = pool.idx >= 0
-        diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
-        settled = settled & (k >= s.min_blocks) & ~diverged
-        irregular = irregular & ~settled & ~diverged
-        timeout = k >= s.max_blocks
-        done = active & (settled | irregular | diverged | timeout)
+    def verdict(ring, acc, k, newest):
+        """Judge every lane: (settled, irregular, features, disc, acc)."""
+        chrono = jnp.roll(ring, -(newest + 1), axis=1)  # the ring is circular
+        settled, feats, disc, residual = judge(chrono)
+        acc = accumulate(acc, k, chrono[:, -J:, : lay.n_embed])
+        acc, irregular, stats = observe(acc, k, residual)
         # One feature vector for both kinds: regular features, then the statistics.
         regular = jnp.concatenate([feats, jnp.full_like(stats, jnp.nan)], axis=1)
         chaotic = jnp.concatenate([jnp.full_like(feats, jnp.nan), stats], axis=1)
         feats = jnp.where(irregular[:, None], chaotic, regular)
         irregular_disc = jnp.zeros_like(disc).at[:, 0].set(identify.IRREGULAR)
         disc = jnp.where(irregular[:, None], irregular_disc, disc)
-        settled = settled | irregular
-        status = jnp.where(diverged, DIVERGED, jnp.where(settled, SETTLED, UNRESOLVED))
+        return settled, irregular, feats, disc, acc
+
+    def no_verdict(ring, acc, k, newest):
+        no = jnp.zeros((L,), bool)
+        return no, no, jnp.full((L, n_feat), jnp.nan, dtype), jnp.zeros((L, n_disc), jnp.int32), acc
+
+    def write(out, pool, done, status, k, feats, disc, y):
         pos = jnp.where(done, out.count + jnp.cumsum(done, dtype=jnp.int32) - 1, slots)
-        out = Finished(
+        return Finished(
             idx=out.idx.at[pos].set(pool.idx, mode="drop"),
             status=out.status.at[pos].set(status, mode="drop"),
             blocks=out.blocks.at[pos].set(k, mode="drop"),
@@ -321,7 +318,42 @@ def run_queue(
             final=out.final.at[pos].set(y, mode="drop"),
             count=out.count + jnp.sum(done, dtype=jnp.int32),
         )
-        pool = Pool(idx=jnp.where(done, -1, pool.idx), y=y, k=k, ring=ring, acc=acc)
+
+    def cond(c):
+        pool, qpos, _, it = c
+        return ((qpos < n_queue) | (flush & jnp.any(pool.idx >= 0))) & (it < budget)
+
+    def body(c):
+        pool, qpos, out, it = c
+        # Trials start only every J blocks and are judged when their block count is a
+        # multiple of J: a trial's result depends on its initial state alone, never
+        # on the lane or the moment it entered the pool.
+        pool, qpos = jax.lax.cond(pool.clock % J == 0, refill, lambda *a: a, pool, qpos)
+        y, rec = integrate_blocks(model, s, pool.k, pool.y)
+        slot = pool.clock % W
+        ring = jax.lax.dynamic_update_slice_in_dim(pool.ring, rec[:, None], slot, axis=1)
+        k = pool.k + 1
+        judged = (pool.clock + 1) % J == 0
+        settled, irregular, feats, disc, acc = jax.lax.cond(
+            judged, verdict, no_verdict, ring, pool.acc, k, slot
+        )
+        active = pool.idx >= 0
+        diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
+        settled = settled & (k >= s.min_blocks) & ~diverged
+        irregular = irregular & ~settled & ~diverged
+        done = active & (settled | irregular | diverged | (k >= s.max_blocks))
+        status = jnp.where(diverged, DIVERGED, jnp.where(settled | irregular, SETTLED, UNRESOLVED))
+        out = jax.lax.cond(
+            jnp.any(done), write, lambda out, *_: out, out, pool, done, status, k, feats, disc, y
+        )
+        pool = Pool(
+            idx=jnp.where(done, -1, pool.idx),
+            y=y,
+            k=k,
+            ring=ring,
+            acc=acc,
+            clock=(pool.clock + 1) % (J * W),
+        )
         return pool, qpos, out, it + 1
 
     start = (pool, jnp.asarray(qpos, jnp.int32), out, jnp.zeros((), jnp.int32))

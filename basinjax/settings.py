@@ -21,6 +21,7 @@ class Settings:
     - `steps_per_period`: fixed RK4 steps per forcing period (forced models).
     - `dt`, `sample_dt`: step and observation interval of autonomous models.
     - `window`, `max_period`: blocks examined by the settle test; longest period found.
+    - `judge_every`: blocks between two settle tests of a trial.
     - `min_blocks`, `max_blocks`: shortest and longest transient, in blocks (forcing
         periods, or `sample_dt` intervals).
     - `settle_tol`, `period_tol`, `cluster_tol`, `rest_tol`: tolerances of settling,
@@ -50,6 +51,7 @@ class Settings:
     max_period: int = defaults.MAX_PERIOD
     min_blocks: int = defaults.MIN_BLOCKS
     max_blocks: int = defaults.MAX_BLOCKS
+    judge_every: int = defaults.JUDGE_EVERY
     settle_tol: float = defaults.SETTLE_TOL
     period_tol: float = defaults.PERIOD_TOL
     cluster_tol: float = defaults.CLUSTER_TOL
