@@ -3,46 +3,58 @@
 Implements Brzeski, Belardinelli, Lenci, Perlikowski (2018), "Revealing compactness of
 basins of attraction of multi-DoF dynamical systems".
 
-Importing basinjax enables JAX's float64 (`jax_enable_x64`): the method compares
+Importing basinjax changes no global JAX setting. Its computations run in float64
+(inside `jax.enable_x64(True)`, see `basinjax._float64`): the method compares
 stroboscopic samples to 1e-5, which float32 cannot do reliably over long transients.
-Pass `dtype="float32"` to a run where the loss is acceptable.
-
-It also turns on JAX's persistent compilation cache (in `~/.cache/basinjax/xla`,
-or `$BASINJAX_CACHE_DIR`) unless one is already configured or
-`BASINJAX_NO_CACHE=1`: a second run in a new process then does not recompile.
+Pass `dtype="float32"` to a run where the loss is acceptable. JAX's persistent
+compilation cache is opt-in: `basinjax.enable_compilation_cache()`.
 """
 
-import jax as _jax
-
-from ._cache import enable_compilation_cache as _enable_cache
-
-_jax.config.update("jax_enable_x64", True)
-_enable_cache()
-
-from . import defaults as defaults  # noqa: E402
-from . import models as models  # noqa: E402
-from . import plot as plot  # noqa: E402
-from . import results as results  # noqa: E402
-from .basins import basins_grid as basins_grid  # noqa: E402
-from .basins import classify as classify  # noqa: E402
-from .conditional import density_2d as density_2d  # noqa: E402
-from .conditional import histogram_1d as histogram_1d  # noqa: E402
-from .floquet import Orbit as Orbit  # noqa: E402
-from .floquet import fixed_point as fixed_point  # noqa: E402
-from .floquet import refine_orbit as refine_orbit  # noqa: E402
-from .lyapunov import lyapunov_spectrum as lyapunov_spectrum  # noqa: E402
-from .model import AttractorTemplate as AttractorTemplate  # noqa: E402
-from .model import ODEModel as ODEModel  # noqa: E402
-from .results import open_result as open_result  # noqa: E402
-from .results import save as save  # noqa: E402
-from .settings import Settings as Settings  # noqa: E402
-from .stability import basin_stability as basin_stability  # noqa: E402
-from .sweep import sweep as sweep  # noqa: E402
+from . import defaults as defaults
+from . import models as models
+from . import results as results
+from ._cache import enable_compilation_cache as enable_compilation_cache
+from .basins import attractor_names as attractor_names
+from .basins import basins_grid as basins_grid
+from .basins import classify as classify
+from .conditional import density_2d as density_2d
+from .conditional import histogram_1d as histogram_1d
+from .floquet import Orbit as Orbit
+from .floquet import fixed_point as fixed_point
+from .floquet import refine_orbit as refine_orbit
+from .lyapunov import lyapunov_spectrum as lyapunov_spectrum
+from .model import AttractorTemplate as AttractorTemplate
+from .model import ODEModel as ODEModel
+from .results import load_result as load_result
+from .results import open_result as open_result
+from .results import save as save
+from .results import table as table
+from .settings import Settings as Settings
+from .stability import basin_stability as basin_stability
+from .store import StoreInUse as StoreInUse
+from .store import StoreMismatch as StoreMismatch
+from .sweep import sweep as sweep
 
 __version__ = "0.1.0"
 
+
+def __getattr__(name):
+    # `bj.plot` imports matplotlib only when a figure is asked for (import time).
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module(".plot", __name__)
+    raise AttributeError(f"module 'basinjax' has no attribute {name!r}")
+
+
 __all__ = [
     "AttractorTemplate",
+    "StoreInUse",
+    "StoreMismatch",
+    "attractor_names",
+    "enable_compilation_cache",
+    "load_result",
+    "table",
     "ODEModel",
     "Orbit",
     "Settings",

@@ -11,7 +11,6 @@ import os
 import queue as queue_mod
 import signal
 import threading
-import warnings
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 
@@ -20,6 +19,8 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from . import attractors, defaults, identify, integrate, linear, orbit
+from ._float64 import float64
+from ._validate import warn_user
 from .model import ODEModel
 from .settings import Settings
 
@@ -145,7 +146,7 @@ class _Collector:
         args = (feats, disc, np.zeros(self.batch, bool), *self.table, *self.tol)
         args = jax.device_put(args, self.cpu)  # as `_group` passes them: same cache entry
         lower = lambda: identify.group.lower(*args, split=self.split).compile()  # noqa: E731
-        self._compiling = executor.submit(lower)
+        self._compiling = executor.submit(float64(lower))  # threads start without x64
 
     def __call__(self, out) -> int:
         """Take a batch of finished trials (a `Finished`, or the same as numpy)."""
@@ -223,6 +224,7 @@ def _calls(model, s_run, pool, queue, flush: bool, device=None, stop=None):
         yield pool, integrate.Finished(*(a[:c] for a in out[:-1]), count=out.count)
 
 
+@float64  # on a cluster worker, in its own thread
 def _task(model, s_run, initial, idx, Q, dtype):
     """One queue on a cluster worker: a fresh lane pool, run until every trial is done."""
     pool = integrate.empty_pool(model, s_run, dtype)
@@ -348,7 +350,7 @@ def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, b
                 raise out
             bar.update(take(out))
 
-    threads = [threading.Thread(target=worker, args=(w,), daemon=True) for w in range(W)]
+    threads = [threading.Thread(target=float64(worker), args=(w,), daemon=True) for w in range(W)]
     for t in threads:
         t.start()
     rounds = iter(lambda: list(itertools.islice(queues, W)), [])
@@ -445,10 +447,10 @@ def _finish(model, s, c: _Collector, y0: np.ndarray | None) -> Outcome:
     n_used = int(np.asarray(c.table[2]))
     overflow = c.fail_counts["overflow"]
     if overflow:
-        warnings.warn(
+        warn_user(
             f"{overflow} settled trials found no room in the attractor table "
-            f"(max_attractors={s.max_attractors}); they are counted as unresolved.",
-            stacklevel=3,
+            f"(max_attractors={s.max_attractors}); they are counted as unresolved: "
+            f"pass max_attractors={2 * s.max_attractors}."
         )
     orbits: list = [None] * n_used
     if model.section is not None and n_used:

@@ -7,6 +7,8 @@ allowed. `TypeError` for the wrong kind of thing, `ValueError` for a bad value.
 import math
 import numbers
 import os
+import sys
+import warnings
 from collections.abc import Iterable, Mapping
 
 import numpy as np
@@ -243,3 +245,14 @@ def check_memory(n: int, per_trial: float, keep_trials: bool) -> None:
             f"`n` = {n:,} needs about {need / 2**30:,.1f} GiB for its per-trial arrays; "
             f"{have / 2**30:,.1f} GiB is available. {hint}"
         )
+
+
+_PACKAGE = os.path.dirname(os.path.abspath(__file__))
+
+
+def warn_user(message: str) -> None:
+    """A RuntimeWarning that points at the user's line, not at basinjax's."""
+    frame, level = sys._getframe(1), 2  # 1 is this function, 2 its caller
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(_PACKAGE):
+        frame, level = frame.f_back, level + 1
+    warnings.warn(message, RuntimeWarning, stacklevel=level)

@@ -12,6 +12,7 @@ import numpy as np
 import xarray as xr
 
 from . import _ensemble
+from ._float64 import float64
 from ._validate import check_positive_int
 from .integrate import as_dtype
 from .model import ODEModel
@@ -56,15 +57,15 @@ def _check_grid(model: ODEModel, grid, fixed):
     return axes, {k: float(v) for k, v in fixed.items()}
 
 
-def _flag_attrs(model: ODEModel, names: list[str]) -> dict:
-    return {
-        "flag_values": np.arange(len(names)),
-        "flag_meanings": " ".join(names),
-        "model": model.name,
-        **{f"param_{k}": v for k, v in model.params().items()},
-    }
+def _flag_attrs(model: ODEModel, s, names: list[str]) -> dict:
+    """CF category attrs (decode with `attractor_names`) and the run's provenance."""
+    from .results import provenance
+
+    flags = {"flag_values": np.arange(len(names)), "flag_meanings": " ".join(names)}
+    return {**flags, **provenance(model, s, {"method": "classify"})}
 
 
+@float64
 def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> xr.DataArray:
     """The attractor reached from each of the given initial conditions.
 
@@ -96,10 +97,15 @@ def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> 
         n: ("point", y0[:, i], {"long_name": model.label_of(n)}) for i, n in enumerate(model.names)
     }
     return xr.DataArray(
-        out.label, dims=("point",), coords=coords, name="label", attrs=_flag_attrs(model, out.names)
+        out.label,
+        dims=("point",),
+        coords=coords,
+        name="label",
+        attrs=_flag_attrs(model, s, out.names),
     )
 
 
+@float64
 def basins_grid(
     model: ODEModel, grid: dict, fixed: dict | None = None, *, progress: bool = True, **settings
 ) -> xr.DataArray:
@@ -138,7 +144,7 @@ def basins_grid(
             for name, values in axes.items()
         },
         name="label",
-        attrs={**points.attrs, "fixed": json.dumps(fixed)},
+        attrs={**points.attrs, "method": "basins_grid", "fixed": json.dumps(fixed)},
     )
     return da
 

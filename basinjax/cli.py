@@ -11,6 +11,7 @@ import sys
 import time
 
 from . import defaults
+from ._cache import enable_compilation_cache
 from .store import StoreInUse
 
 CASES = {
@@ -83,9 +84,15 @@ def _parser() -> argparse.ArgumentParser:
         "with its velocity (x,xdot), else consecutive pairs",
     )
     plot.add_argument(
-        "--bins", type=int, default=defaults.DENSITY_BINS, help="density bins per axis"
+        "--bins",
+        type=int,
+        default=None,
+        help="density bins per axis (default: chosen from n, ~25 trials a cell, at most "
+        f"{defaults.DENSITY_BINS})",
     )
-    plot.add_argument("--format", default="png", choices=["png", "pdf", "svg"])
+    plot.add_argument(
+        "--format", default="png", choices=["png", "pdf", "svg"], help="image format (default png)"
+    )
 
     basins = sub.add_parser(
         "basins",
@@ -93,14 +100,26 @@ def _parser() -> argparse.ArgumentParser:
         description="Classical basins of attraction on a 2-D grid, e.g. `basinjax basins "
         "--grid phi=-3.1416:3.1416:200 --grid phidot=-4:4:200 --fixed x=-0.18 --fixed xdot=1.70`.",
     )
-    basins.add_argument("--case", choices=sorted(CASES), default="1")
-    basins.add_argument("--grid", action="append", required=True, metavar="NAME=LOW:HIGH:POINTS")
-    basins.add_argument("--fixed", action="append", default=[], metavar="NAME=VALUE")
+    basins.add_argument("--case", choices=sorted(CASES), default="1", help="which case (default 1)")
+    basins.add_argument(
+        "--grid",
+        action="append",
+        required=True,
+        metavar="NAME=LOW:HIGH:POINTS",
+        help="a grid axis: coordinate, range and points (give two)",
+    )
+    basins.add_argument(
+        "--fixed",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="the value of a coordinate not on the grid (default: 0)",
+    )
     basins.add_argument(
         "-o", "--output", default="basins.png", help="image file (default basins.png)"
     )
-    basins.add_argument("--save", default=None, help="also save the labels (.nc)")
-    basins.add_argument("--no-progress", action="store_true")
+    basins.add_argument("--save", default=None, help="also save the labels (.nc; default: not)")
+    basins.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     return p
 
 
@@ -111,14 +130,20 @@ def _run(args) -> int:
     output = args.output or _default_output(args.case)
     basinjax.results.check_output(output)  # before the work, not after it
     print(f"basinjax run: {CASES[args.case]}; n={args.n}, seed={args.seed}", flush=True)
+    stored = basinjax.store.stored_trials(args.store) if args.store else 0
     start = time.perf_counter()
     res = basinjax.basin_stability(
         model, ranges, args.n, seed=args.seed, progress=not args.no_progress, store=args.store
     )
     elapsed = time.perf_counter() - start
-    print(basinjax.results.table(res))
+    print(basinjax.table(res))
     basinjax.save(res, output)
-    print(f"{args.n} trials in {elapsed:.1f} s ({args.n / elapsed:.0f} trials/s); wrote {output}")
+    done = args.n - min(stored, args.n)
+    resumed = f" ({stored} read from the store)" if stored else ""
+    print(
+        f"{done} trials integrated in {elapsed:.1f} s ({done / elapsed:.0f} trials/s){resumed}; "
+        f"wrote {output}"
+    )
     return 0
 
 
@@ -156,6 +181,11 @@ def _plot(args) -> int:
     plt.close(fig)
     for a_name, b_name in pairs:
         dens = basinjax.density_2d(res, (a_name, b_name), bins=args.bins)
+        blank = int((dens.trials < defaults.MIN_CELL_TRIALS).sum())
+        print(
+            f"density {a_name},{b_name}: {dens.trials.size} cells, {blank} blank "
+            f"(< {defaults.MIN_CELL_TRIALS} trials)"
+        )
         for att in found:
             ax = basinjax.plot.density(dens, att)
             written.append(out / f"density_{att}_{a_name}_{b_name}.{args.format}")
@@ -213,6 +243,8 @@ def _basins(args) -> int:
 
 
 def main(argv=None) -> int:
+    if argv is None:  # the `basinjax` command, a process of its own: a rerun skips compiling
+        enable_compilation_cache()  # (called from Python, `main` changes no JAX setting)
     args = _parser().parse_args(argv)
     try:
         if args.command == "run":

@@ -126,14 +126,23 @@ def _dispersion(p: np.ndarray, trials: np.ndarray) -> np.ndarray:
     return np.concatenate([edge, z, edge], axis=1) if p.shape[1] >= 3 else np.full_like(p, np.nan)
 
 
-def density_2d(res: xr.Dataset, coords: tuple[str, str], bins=defaults.DENSITY_BINS) -> xr.Dataset:
-    """Probability of each attractor per cell of two initial coordinates (Fig. 3, 5, 8).
+def density_bins(n: int) -> int:
+    """Bins per axis for `n` trials: ~`DENSITY_TRIALS_PER_CELL` a cell, 4 to
+    `DENSITY_BINS`."""
+    per_axis = int(np.sqrt(n / defaults.DENSITY_TRIALS_PER_CELL))
+    return int(np.clip(per_axis, 4, defaults.DENSITY_BINS))
+
+
+def density_2d(res: xr.Dataset, coords: tuple[str, str], bins=None) -> xr.Dataset:
+    """Conditional probability of each attractor per cell of two initial coordinates
+    (Fig. 3, 5, 8): P(attractor | cell), not a density of trials.
 
     **Arguments:**
 
     - `res`: a result of `basin_stability`.
     - `coords`: two initial coordinates, e.g. `("phi", "phidot")`.
-    - `bins`: an int for both, or a pair (default 30 x 30).
+    - `bins`: an int for both, or a pair; default: chosen from the trials
+        (`density_bins`: ~25 trials a cell, at most 30 x 30).
 
     **Returns:** a Dataset with dims (`attractor`, `<a>_bin`, `<b>_bin`) holding
     `probability`, `stderr`, `ci_low`, `ci_high`, `count`, and `trials` per cell, so
@@ -141,6 +150,8 @@ def density_2d(res: xr.Dataset, coords: tuple[str, str], bins=defaults.DENSITY_B
     """
     if isinstance(coords, str) or len(coords) != 2 or coords[0] == coords[1]:
         raise ValueError(f"`coords` must be two different coordinate names; got {coords!r}.")
+    if bins is None:
+        bins = density_bins(res.sizes.get("trial", 0))
     bins = (bins, bins) if isinstance(bins, int | np.integer) else tuple(bins)
     if len(bins) != 2:
         raise ValueError(f"`bins` must be an int or a pair of ints; got {bins!r}.")

@@ -169,6 +169,22 @@ MAX_ATTRACTORS = 64
 """Capacity of the attractor table. Settled trials beyond it are `unresolved` (and a
 warning is issued): a model with more distinct attractors needs a larger table."""
 
+FAILED_SHARE = 0.05
+"""Above this share of unresolved (or diverged) trials a run says why, in a warning,
+the result's `hint` attribute and its table: a few percent is the slow tail of many
+models; more usually means a setting does not suit the model."""
+
+PROBE_TRIALS = 32
+"""Unresolved trials run again (with a finer step, and with a longer budget) to tell
+which setting to change: enough for a majority to be clear, few enough to cost
+seconds."""
+
+COMPILATION_CACHE_BYTES = 4 * 2**30
+"""Size bound of the compilation cache `enable_compilation_cache` turns on (oldest
+entries evicted first). ~115 MB held every compilation of a full test-suite run; the
+bound matters less than what it switches on: JAX's file lock, which keeps concurrent
+processes from reading half-written entries."""
+
 # --- statistics ------------------------------------------------------------------------
 
 CONFIDENCE = 0.95
@@ -178,13 +194,25 @@ DEFAULT_N = 2000
 """Trials for `basinjax run` when `-n` is not given: ~1 standard error of 1.1
 percentage points, and a run of about a minute on two CPU cores."""
 
+PRECISION_FIRST = 1000
+"""Trials at the first look of `basin_stability(..., precision=...)`; each later look
+doubles them. 1,000 gives half-widths of ~0.03 at the first look's 97.5% level: a
+coarse target stops there, finer ones after a few doublings."""
+
 # --- conditional probabilities and plots -------------------------------------------------
 
 HISTOGRAM_BINS = 42
 """Bins of a 1-D histogram: the paper's 42 equal steps (Section 3.1.1)."""
 
 DENSITY_BINS = 30
-"""Bins per axis of a 2-D density plot: 900 cells, ~30 trials a cell at n = 25,000."""
+"""Most bins per axis of a 2-D density plot: 900 cells, ~28 trials a cell at n = 25,000.
+Fewer trials get fewer bins (`DENSITY_TRIALS_PER_CELL`)."""
+
+DENSITY_TRIALS_PER_CELL = 25
+"""Trials a density cell holds on average when its bins are chosen from n: at 25 a
+cell's probability has a standard error of at most 0.1, and cells that the uniform
+draw leaves below `MIN_CELL_TRIALS` are rare (the default n = 2,000 gives 8 x 8 cells).
+At least 4 bins per axis are used whatever n."""
 
 MIN_CELL_TRIALS = 10
 """Density-plot cells with fewer trials are masked (shown blank): below ~10 a cell's

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import integrate
+from ._float64 import float64
 from .defaults import NEWTON_ITERATIONS, NEWTON_TOL
 from .model import ODEModel
 from .settings import Settings
@@ -165,6 +166,7 @@ def _newton(fun, z0):
     return z, float(np.max(np.abs(r))), J
 
 
+@float64
 def fixed_point(model: ODEModel, guess) -> Orbit:
     """A fixed point of an autonomous model near `guess`, with its eigenvalues."""
     if model.period is not None:
@@ -184,6 +186,7 @@ def fixed_point(model: ODEModel, guess) -> Orbit:
     )
 
 
+@float64
 def refine_orbit(
     model: ODEModel,
     guess,

@@ -68,7 +68,7 @@ def _first_return(model: ODEModel, s: Settings, y0) -> float:
         return y1, y1[0]
 
     _, ys = jax.lax.scan(body, jnp.asarray(y0)[None], None, length=steps)
-    d = np.asarray(jnp.max(jnp.abs(lay.wrap(ys - jnp.asarray(y0))), axis=1))
+    d = np.asarray(jnp.max(jnp.abs(lay.wrap(ys - jnp.asarray(y0)[None])), axis=1))
     far = np.flatnonzero(d > 0.5 * d.max())
     if not far.size:
         return math.nan

@@ -16,6 +16,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from . import identify, integrate
+from ._float64 import float64
 from .defaults import LYAPUNOV_BATCHES
 from .model import ODEModel
 from .settings import Settings
@@ -44,6 +45,7 @@ def _scan(model: ODEModel, s: Settings, y0: Float[Array, " state"], blocks: int)
     return out
 
 
+@float64
 def lyapunov_spectrum(
     model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None
 ) -> dict:

@@ -198,8 +198,9 @@ class ODEModel(eqx.Module):
             )
         for key, value in changes.items():
             old = new[key]  # a number where an array was: the same type, no retracing
-            if isinstance(old, jax.Array) and not isinstance(value, jax.Array):
-                value = jnp.asarray(value, old.dtype) if np.ndim(value) == 0 else value
+            number = not isinstance(value, jax.Array) and np.ndim(value) == 0
+            if isinstance(old, np.ndarray | jax.Array) and number:
+                value = np.asarray(value, old.dtype)
             new[key] = value
         from ._validate import check_args
 

@@ -13,6 +13,11 @@ from . import defaults
 from .basins import attractor_names
 
 FAILURES = ("unresolved", "diverged")
+_MARKERS = ("o", "s", "^", "v", "D", "P", "X", "<", ">", "*")
+OVERLAY_MAX = 3
+"""`histograms` overlays up to this many attractors in one panel per coordinate; with
+more, each attractor gets its own row (six series of 0.05-0.12 overlaid cannot be
+told apart)."""
 
 
 def _plt():
@@ -61,11 +66,12 @@ def histogram(
     dim = next(d for d in hist.probability.dims if d != "attractor")
     x = hist[dim]
     col = colours(hist.attractor.values)
+    mark = dict(zip(hist.attractor.values, _MARKERS * 4, strict=False))
     for a in _present(hist, attractors):
         h = hist.sel(attractor=a)
         p = h.probability.values
         err = np.vstack([p - h.ci_low.values, h.ci_high.values - p])
-        ax.errorbar(x, p, yerr=err, fmt="o", ms=3, lw=0.8, color=col[a], label=f"{a}")
+        ax.errorbar(x, p, yerr=err, fmt=mark[a], ms=3, lw=0.8, color=col[a], label=f"{a}")
         if reference:
             ax.axhline(float(h.overall), color=col[a], ls="--", lw=0.8)
     ax.set_xlabel(_label(x))
@@ -79,19 +85,36 @@ def histogram(
 
 
 def histograms(res: xr.Dataset, coords=None, attractors=None, bins: int = defaults.HISTOGRAM_BINS):
-    """One histogram panel per initial coordinate (the layout of Fig. 2 and Fig. 4)."""
+    """One histogram panel per initial coordinate (the layout of Fig. 2 and Fig. 4);
+    with more than `OVERLAY_MAX` attractors, one row of panels per attractor."""
     from .conditional import _range_of, histogram_1d
 
     plt = _plt()
     if coords is None:  # every coordinate that was sampled, not held fixed
         coords = [c for c in res.state.values if np.subtract(*_range_of(res, c)) != 0]
+    shown = _present(res, attractors)
+    rows = [[a] for a in shown] if len(shown) > OVERLAY_MAX else [shown]
     fig, axes = plt.subplots(
-        1, len(coords), figsize=(3.6 * len(coords), 3.2), layout="constrained", squeeze=False
+        len(rows),
+        len(coords),
+        figsize=(3.6 * len(coords), 0.4 + 2.6 * len(rows)),
+        layout="constrained",
+        squeeze=False,
+        sharey="row",
     )
-    for c, ax in zip(coords, axes[0], strict=True):
-        histogram(histogram_1d(res, c, bins), attractors, ax=ax, legend=False)
+    hists = {c: histogram_1d(res, c, bins) for c in coords}
+    for row, row_axes in zip(rows, axes, strict=True):
+        for c, ax in zip(coords, row_axes, strict=True):
+            histogram(hists[c], row, ax=ax, legend=False)
+            if ax is not row_axes[0]:
+                ax.set_ylabel("")
+        if len(rows) > 1:
+            row_axes[0].set_ylabel(f"P({row[0]})")
+    handles, labels = [], []
+    for ax in axes[:, 0]:
+        h, lab = ax.get_legend_handles_labels()
+        handles, labels = handles + h, labels + lab
     # One legend for the figure, outside the panels, so that it hides no data.
-    handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(
         handles,
         labels,
@@ -109,14 +132,17 @@ def density(
     *,
     ax=None,
     min_trials: int = defaults.MIN_CELL_TRIALS,
-    vmin: float | None = 0.0,
-    vmax: float | None = 1.0,
+    vmin: float | None = None,
+    vmax: float | None = None,
     cmap: str = "viridis",
     colorbar: bool = True,
 ):
     """Probability of one attractor over two initial coordinates (Fig. 3, 5, 7, 8).
 
-    Cells with fewer than `min_trials` trials are masked and shown blank.
+    Cells with fewer than `min_trials` trials are masked and shown blank (their number
+    is written under the axes). The colour scale spans the cells' values unless
+    `vmin`/`vmax` are given (0 and 1 for the paper's scale); the colour bar marks the
+    attractor's overall probability.
     """
     plt = _plt()
     ax = ax or plt.figure(figsize=(4.4, 3.6), layout="constrained").add_subplot()
@@ -137,8 +163,20 @@ def density(
     ax.set_xlabel(_label(dens[da]))
     ax.set_ylabel(_label(dens[db]))
     ax.set_title(f"solution {attractor}", fontsize="medium")
+    overall = float(dens["count"].sel(attractor=attractor).sum() / dens.trials.sum())
     if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, label=f"P({attractor})")
+        bar = ax.figure.colorbar(mesh, ax=ax, label=f"P({attractor} | cell)")
+        bar.ax.axhline(overall, color="white", lw=2)
+        bar.ax.axhline(overall, color="black", lw=1, ls="--")
+    blank = int((dens.trials < min_trials).sum())
+    if blank:
+        ax.annotate(
+            f"{blank} of {dens.trials.size} cells blank (< {min_trials} trials)",
+            (0.0, -0.22),
+            xycoords="axes fraction",
+            fontsize="x-small",
+            color="0.35",
+        )
     return ax
 
 
@@ -188,25 +226,56 @@ def basins(da: xr.DataArray, *, ax=None):
     return ax
 
 
-def basins_3d(da: xr.DataArray, *, ax=None, max_points: int = 40_000, hide=FAILURES):
-    """A 3-D view of a basin grid: one coloured point per grid point (subsampled)."""
+def _boundary(labels: np.ndarray) -> np.ndarray:
+    """Grid points with a neighbour (along any axis) on another attractor."""
+    edge = np.zeros(labels.shape, bool)
+    for axis in range(labels.ndim):
+        differs = np.diff(labels, axis=axis) != 0
+        lo = [slice(None)] * labels.ndim
+        hi = [slice(None)] * labels.ndim
+        lo[axis], hi[axis] = slice(None, -1), slice(1, None)
+        edge[tuple(lo)] |= differs
+        edge[tuple(hi)] |= differs
+    return edge
+
+
+def basins_3d(
+    da: xr.DataArray,
+    *,
+    ax=None,
+    attractor: str | None = None,
+    max_points: int = 40_000,
+    hide=FAILURES,
+):
+    """A 3-D view of a basin grid (subsampled to `max_points`): the basin of one
+    `attractor`, or by default the basin boundaries (the grid points next to another
+    attractor's), coloured by attractor; a full cloud of every point shows no structure.
+    """
     if da.ndim != 3:
         raise ValueError(f"`da` must be a 3-D grid; it has dims {da.dims}.")
     plt = _plt()
     ax = ax or plt.figure(figsize=(5.6, 4.6), layout="constrained").add_subplot(projection="3d")
     names, col, _, _ = _grid_colours(da)
+    if attractor is not None and attractor not in names:
+        raise ValueError(f"`attractor` {attractor!r} is not in this grid; it has {names}.")
     grids = np.meshgrid(*(da[d].values for d in da.dims), indexing="ij")
-    labels = da.values.ravel()
+    keep = _boundary(da.values) if attractor is None else np.ones(da.shape, bool)
+    grids = [g[keep] for g in grids]
+    labels = da.values[keep]
     step = max(1, labels.size // max_points)
-    pts = [g.ravel()[::step] for g in grids]
+    pts = [g[::step] for g in grids]
     lab = labels[::step]
     for i, name in enumerate(names):
         m = lab == i
-        if name in hide or not m.any():
+        if name in hide or not m.any() or (attractor is not None and name != attractor):
             continue
         ax.scatter(*(p[m] for p in pts), s=2, color=col[name], label=name, depthshade=False)
     for setter, d in zip((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel), da.dims, strict=True):
-        setter(_label(da[d]))
+        setter(_label(da[d]), labelpad=2)
+    ax.locator_params(nbins=4)  # legible ticks: the default crowds a 3-D axis
+    ax.tick_params(labelsize="x-small", pad=0)
+    title = f"basin of {attractor}" if attractor else "basin boundaries"
+    ax.set_title(title, fontsize="medium")
     ax.legend(title="solution", fontsize="small", markerscale=4, frameon=False)
     return ax
 

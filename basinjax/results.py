@@ -19,6 +19,7 @@ import math
 import os
 import shutil
 import tempfile
+import textwrap
 from importlib import metadata
 from pathlib import Path
 from statistics import NormalDist
@@ -211,6 +212,7 @@ def build(
     s: Settings,
     out: Outcome,
     attrs: dict,
+    confidence: float = defaults.CONFIDENCE,
 ) -> xr.Dataset:
     """The result Dataset of a run (see the module docstring for its schema); without
     the `trial` dim when the run kept counts only."""
@@ -227,7 +229,7 @@ def build(
             coords[name] = ("trial", out.initial[:, i], {"long_name": model.label_of(name)})
         data.update(_trial_vars(out))
     data["count"] = ("attractor", counts, {"long_name": "trials"})
-    data.update(probability_vars(counts, n, "attractor"))
+    data.update(probability_vars(counts, n, "attractor", confidence))
     data.update(attractor_vars(model, out))
     return xr.Dataset(
         data,
@@ -287,22 +289,38 @@ def table(ds: xr.Dataset) -> str:
         f" {'T':>8}" if "period_time" in ds else ""
     )
     orbit += f" {'linear':>7} {'lyap_max':>8}" if "stable" in ds else ""
-    lead = f"{'attractor':>12} {'kind':>13} {'P':>5}"
+    lead = f"{'attractor':>12} {'kind':>13} {'period':>6} {'rotation':>8}"
     lines = [f"{lead}{orbit} {'count':>8} {'probability':>12}  95% interval"]
     for a in ds.attractor.values:
         r = ds.sel(attractor=a)
         if int(r["count"]) == 0 and a in ("unresolved", "diverged"):
             continue
         lines.append(
-            f"{a:>12} {str(r.kind.values):>13} {int(r.period):>5}{_orbit_columns(r)}"
+            f"{a:>12} {str(r.kind.values):>13} {_period(r):>6} {_rotation(r):>8}"
+            f"{_orbit_columns(r)}"
             f"{_stability_columns(r)} "
             f"{int(r['count']):>8} "
             f"{float(r.probability):>12.4f}  [{float(r.ci_low):.4f}, {float(r.ci_high):.4f}]"
         )
     total, p_total = int(ds["count"].sum()), float(ds.probability.sum())
     blank = " " * len(orbit)
-    lines.append(f"{'total':>12} {'':>13} {'':>5}{blank} {total:>8} {p_total:>12.4f}")
+    lines.append(f"{'total':>12} {'':>13} {'':>6} {'':>8}{blank} {total:>8} {p_total:>12.4f}")
+    if ds.attrs.get("hint"):
+        lines += ["", textwrap.fill("note: " + ds.attrs["hint"], 88)]
     return "\n".join(lines)
+
+
+def _period(r) -> str:
+    return "" if int(r.period) < 0 else str(int(r.period))
+
+
+def _rotation(r) -> str:
+    """Turns per period of each rotating angle, signed (+ counter-clockwise)."""
+    turns = []
+    for name in r.data_vars:
+        if name.startswith("winding_") and np.isfinite(r[name]) and int(r[name]) != 0:
+            turns.append(f"{int(r[name]):+d}")
+    return ",".join(turns)
 
 
 def _is_result(path: Path) -> bool:
@@ -381,8 +399,9 @@ def save(ds: xr.Dataset, path, *, overwrite: bool = False) -> None:
             tmp.unlink()
 
 
-def open_result(path) -> xr.Dataset:
-    """Load a result saved with `save` (netCDF or zarr), fully into memory.
+def load_result(path) -> xr.Dataset:
+    """Load a result saved with `save` (netCDF or zarr), fully into memory (eager, as
+    xarray's `load_*`; the file is closed on return and may be overwritten).
 
     **Raises:** `FileNotFoundError` if `path` does not exist, `ValueError` if it is not
     a basinjax result.
@@ -399,3 +418,7 @@ def open_result(path) -> xr.Dataset:
         return xr.open_zarr(path, consolidated=False).load()
     with xr.open_dataset(path) as ds:
         return ds.load()
+
+
+open_result = load_result
+"""The former name of `load_result` (eager too: it reads the whole result)."""

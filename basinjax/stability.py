@@ -5,8 +5,10 @@ import json
 import numpy as np
 import xarray as xr
 
-from . import _ensemble, results, sampling
-from ._validate import check_memory, check_positive_int, check_ranges, check_seed
+from . import _ensemble, defaults, diagnose, results, sampling
+from . import precision as sequential
+from ._float64 import float64
+from ._validate import check_memory, check_positive_int, check_ranges, check_seed, warn_user
 from .integrate import as_dtype
 from .model import ODEModel
 from .settings import Settings
@@ -59,6 +61,7 @@ def _open_store(path, model, s, n, attrs):
     return Store(path, fingerprint, n)
 
 
+@float64
 def basin_stability(
     model: ODEModel,
     ranges: dict,
@@ -69,6 +72,7 @@ def basin_stability(
     store=None,
     client=None,
     keep_trials: bool = True,
+    precision: float | None = None,
     **settings,
 ) -> xr.Dataset:
     """Basin stability: draw `n` random initial conditions, integrate each to its
@@ -91,6 +95,11 @@ def basin_stability(
         result, as histograms and density plots need. `False` keeps only counts, so
         that memory does not grow with `n` (with a `store`, the per-trial data is on
         disk in its parts); the result then has no `trial` dim.
+    - `precision`: choose n for this interval half-width: trials are drawn in looks
+        of 1,000, 2,000, 4,000, ... until every attractor's interval is at most this
+        wide on each side, with `n` as the budget (see `basinjax.precision`: the
+        intervals keep their 95% coverage whatever look the rule stops at). `n` in
+        the result's attrs is the number used.
     - `**settings`: any field of `basinjax.Settings` (e.g. `max_blocks=5000`,
         `steps_per_period=128`, `dtype="float32"`), overriding model and defaults.
 
@@ -131,6 +140,10 @@ def basin_stability(
         "method": "basin_stability",
         **admissible,
     }
+    if precision is not None:
+        if store is not None or client is not None:
+            raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
+        return _until_precise(model, s, initial, n, seed, attrs, precision, progress, keep_trials)
     opened = _open_store(store, model, s, n, attrs) if store is not None else None
     try:
         out = _ensemble.run(
@@ -147,4 +160,41 @@ def basin_stability(
     finally:
         if opened is not None:
             opened.close()
-    return results.build(model, s, out, attrs)
+    return results.build(model, s, out, _explained(model, s, out, n, attrs))
+
+
+def _explained(model, s, out, n: int, attrs: dict) -> dict:
+    """attrs with a `hint` (also warned) when many trials failed (`basinjax.diagnose`)."""
+    hint = diagnose.explain(model, s, out, n)
+    if hint:
+        warn_user(hint)
+        return {**attrs, "hint": hint}
+    return attrs
+
+
+def _until_precise(model, s, initial, n_max, seed, attrs, precision, progress, keep_trials):
+    """basin_stability with n chosen by the sequential rule of `basinjax.precision`."""
+    target = sequential.check_precision(precision)
+    kept = sequential.Kept()
+    quick = s.replace(linear_stability=False)  # looks need counts only
+
+    def counts_at(m):
+        out = _ensemble.run(
+            model, quick, initial, m, progress=progress, description=f"{model.name} (n={m})",
+            store=kept, keep_trials=False,
+        )  # fmt: skip
+        return out.counts
+
+    n, look, _ = sequential.run_until(counts_at, target, n_max)
+    # All n trials are kept: this integrates nothing, it only describes the attractors.
+    out = _ensemble.run(model, s, initial, n, progress=False, store=kept, keep_trials=keep_trials)
+    level = sequential.look_level(look, defaults.CONFIDENCE)
+    attrs = {
+        **attrs,
+        "precision": target,
+        "n_max": n_max,
+        "looks": look + 1,
+        "confidence": defaults.CONFIDENCE,
+        "confidence_per_look": level,
+    }
+    return results.build(model, s, out, _explained(model, s, out, n, attrs), confidence=level)

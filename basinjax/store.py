@@ -247,6 +247,20 @@ class Store:
                 os.fsync(fh.fileno())
 
 
+def stored_trials(path) -> int:
+    """Trials a store lists as finished (0 if there is none yet), unverified: for
+    reports such as the CLI's speed, which must not count trials read back."""
+    f = Path(path) / INDEX
+    total = 0
+    if f.exists():
+        for line in f.read_text().splitlines():
+            try:
+                total += int(json.loads(line)["count"])
+            except (ValueError, KeyError, TypeError):
+                continue  # a torn last line: `parts` drops it too
+    return total
+
+
 @contextmanager
 def _sigint_held():
     """Hold back Ctrl-C until the block is done (then raise it): a KeyboardInterrupt

@@ -6,12 +6,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import xarray as xr
 
+from ._float64 import float64
 from ._validate import is_real
 from .model import ODEModel
 from .results import probability_vars
 from .stability import basin_stability
 
 
+@float64
 def sweep(
     model: ODEModel | Callable[[float], ODEModel],
     name: str,
@@ -59,10 +61,13 @@ def sweep(
         raise TypeError(
             f"`model` must be an ODEModel or a function value -> ODEModel; got {model!r}."
         )
-    runs = []
+    runs, attrs = [], {}
     for v in values:
         res = basin_stability(build(v), ranges, n, seed=seed, progress=progress, **settings)
         runs.append(res["count"])
+        attrs = attrs or {  # provenance of the runs, less what varies
+            k: a for k, a in res.attrs.items() if k not in (f"param_{name}", "hint")
+        }
     names = []
     for r in runs:
         names += [a for a in r.attractor.values if a not in names]
@@ -73,6 +78,6 @@ def sweep(
     ds = xr.Dataset(
         {"count": (dims, counts), **probability_vars(counts, np.full((len(values), 1), n), dims)},
         coords={name: np.asarray(values, float), "attractor": np.array(names, dtype=object)},
-        attrs={"n": n, "seed": seed, "parameter": name},
+        attrs={**attrs, "method": "sweep", "parameter": name},
     )
     return ds

@@ -47,8 +47,13 @@ def _compile_seconds():
 
 def one_basinjax(case: str, n: int) -> dict:
     compiled = _compile_seconds()
+    t_import = time.perf_counter()
     import basinjax as bj
     from basinjax.models import duffing, pendulum
+
+    imported = time.perf_counter() - t_import
+
+    bj.enable_compilation_cache()  # as the `basinjax` command does: measured warm and cold
 
     if case == "pendulum":
         model, ranges = bj.models.driven_pendulum(), pendulum.PAPER_RANGES
@@ -67,6 +72,9 @@ def one_basinjax(case: str, n: int) -> dict:
         "n": n,
         "trials_per_s_cold": n / first,
         "trials_per_s_warm": n / second,
+        # end to end as a user's script sees it: the import and the first call
+        "trials_per_s_end_to_end": n / (imported + first),
+        "import_s": imported,
         "compile_s_first_call": first_compile,
         "probability": {
             str(a): float(p)
@@ -119,6 +127,8 @@ def one_paper(n: int, store: str) -> dict:
     """Case 1 at the paper's n with a progress bar and a store (resumable)."""
     import basinjax as bj
     from basinjax.models import duffing
+
+    bj.enable_compilation_cache()
 
     model = bj.models.duffing_pendulum(**duffing.CASES[1])
     t0 = time.perf_counter()
@@ -359,7 +369,7 @@ def main():
         "command": " ".join(["python", "benchmarks/run.py"] + sys.argv[1:]),
         "date": time.strftime("%Y-%m-%d %H:%M"),
     }
-    results["basinjax_case1"] = _spawn("basinjax:1", 4000)
+    results["basinjax_case1"] = _spawn("basinjax:1", 10_000)
     results["numba_case1"] = _spawn("numba", 2000)
     results["numba_simd_case1"] = _spawn("simd", 8000)
     results["scipy_case1"] = _spawn("scipy", 6)
@@ -424,6 +434,8 @@ def _table(r) -> str:
     if "trials_per_s_end_to_end" in pb and "trials_per_s_cold" in bp:
         ref = pb["trials_per_s_end_to_end"]
         for what, d, key in (
+            ("import + first call, empty compilation cache", bf, "trials_per_s_end_to_end"),
+            ("import + first call, warm compilation cache", bp, "trials_per_s_end_to_end"),
             ("first call, empty compilation cache", bf, "trials_per_s_cold"),
             ("first call, warm compilation cache", bp, "trials_per_s_cold"),
             ("warm", bp, "trials_per_s_warm"),

@@ -1,5 +1,8 @@
+import re
 import subprocess
 import sys
+
+import pytest
 
 import basinjax as bj
 from basinjax import cli
@@ -26,15 +29,24 @@ def test_help_from_the_console_script():
     assert proc.returncode == 0 and "basinjax run" in proc.stdout
 
 
-def test_plot_draws_histograms_and_densities(tmp_path, capsys):
+@pytest.mark.parametrize("case", ["1", "2", "pendulum"])
+def test_run_and_plot_at_the_defaults_leave_no_panel_blank(case, tmp_path, capsys):
+    """`basinjax run && basinjax plot` as a new user types them (issue 13: at the
+    default n every density cell was masked)."""
     res_path = tmp_path / "r.nc"
-    assert (
-        cli.main(["run", "--case", "pendulum", "-n", "200", "-o", str(res_path), "--no-progress"])
-        == 0
-    )
-    assert cli.main(["plot", str(res_path), "-o", str(tmp_path / "figs"), "--bins", "8"]) == 0
-    files = sorted(p.name for p in (tmp_path / "figs").iterdir())
-    assert files == ["density_FP_theta_omega.png", "density_LC_theta_omega.png", "histograms.png"]
+    assert cli.main(["run", "--case", case, "-o", str(res_path), "--no-progress"]) == 0
+    capsys.readouterr()
+    assert cli.main(["plot", str(res_path), "-o", str(tmp_path / "figs")]) == 0
+    text = capsys.readouterr().out
+    panels = re.findall(r"density (\S+): (\d+) cells, (\d+) blank", text)
+    assert panels, text
+    for pair, cells, blank in panels:
+        assert int(blank) <= int(cells) // 10, (pair, cells, blank)
+    res = bj.open_result(res_path)
+    found = [a for a, c in zip(res.attractor.values, res["count"].values, strict=True) if c > 0]
+    files = {p.name for p in (tmp_path / "figs").iterdir()}
+    assert "histograms.png" in files
+    assert len(files) == 1 + len(found) * len(panels)
 
 
 def test_basins_command(tmp_path, capsys):

@@ -71,7 +71,18 @@ def test_basin_images_2d_and_3d(tmp_path):
         progress=False,
     )
     ax3 = bj.plot.basins_3d(g3)
-    assert ax3.name == "3d"
+    assert ax3.name == "3d" and ax3.get_title() == "basin boundaries"
+    assert bj.plot.basins_3d(g3, attractor="II").get_title() == "basin of II"
     _save(ax3.figure, tmp_path, "basins3d")
     with pytest.raises(ValueError, match="2-D"):
         bj.plot.basins(g3)
+
+
+def test_boundary_points_are_those_next_to_another_label():
+    from basinjax.plot import _boundary
+
+    labels = np.zeros((6, 5, 4), int)
+    labels[3:] = 1  # two half-spaces split between x-index 2 and 3
+    edge = _boundary(labels)
+    assert edge[2:4].all() and not edge[:2].any() and not edge[4:].any()
+    assert not _boundary(np.zeros((3, 3, 3), int)).any()

@@ -44,6 +44,7 @@ import functools as ft
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..model import AttractorTemplate, ODEModel
 from ..settings import Settings
@@ -259,7 +260,7 @@ def church_bell(
         lr=lr,
         restitution_exponent=0.5 if restitution == "energy" else 1.0,
     )
-    args = {key: jnp.asarray(float(v)) for key, v in values.items()}
+    args = {key: np.asarray(float(v)) for key, v in values.items()}
     return ODEModel(
         vector_field,
         ("phi1", "phi2", "phi1dot", "phi2dot"),

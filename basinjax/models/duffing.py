@@ -16,6 +16,7 @@ import functools as ft
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..defaults import REST_TOL
 from ..model import AttractorTemplate, ODEModel
@@ -116,7 +117,7 @@ def duffing_pendulum(
     if a >= 1:
         raise ValueError(f"`a` = m/(M+m) must be < 1 (else the mass matrix is singular); got {a}.")
     args = {
-        k: jnp.asarray(float(v)) for k, v in dict(f=f, omega=omega, a=a, b=b, c=c, d=d, h=h).items()
+        k: np.asarray(float(v)) for k, v in dict(f=f, omega=omega, a=a, b=b, c=c, d=d, h=h).items()
     }
     return ODEModel(
         vector_field,

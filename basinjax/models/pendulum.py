@@ -11,6 +11,7 @@ Autonomous: no forcing period.
 import math
 
 import jax.numpy as jnp
+import numpy as np
 
 from ..model import AttractorTemplate, ODEModel
 from ..settings import Settings
@@ -55,9 +56,9 @@ def driven_pendulum(
     Templates: "FP" (the fixed point) and "LC" (the rotation, bSTAB's "limit cycle").
     """
     args = {
-        "alpha": jnp.asarray(float(alpha)),
-        "T": jnp.asarray(float(T)),
-        "K": jnp.asarray(float(K)),
+        "alpha": np.asarray(float(alpha)),
+        "T": np.asarray(float(T)),
+        "K": np.asarray(float(K)),
     }
     return ODEModel(
         vector_field,

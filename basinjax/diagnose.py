@@ -1,0 +1,77 @@
+"""Why trials ended unresolved or diverged, and which setting to change.
+
+When more than `defaults.FAILED_SHARE` of a run's trials are unresolved, a few of
+them (`defaults.PROBE_TRIALS`) are run again from their initial conditions twice:
+with a 4x finer step, and with 3x `max_blocks`. Which of the two settles them tells
+a step too coarse for the vector field (chatter at a discontinuity, a fast time
+scale) from transients that are only slow; if neither does, the settle test itself
+does not pass on their motion. The answer is a warning, the result's `hint`
+attribute and a line under its table.
+"""
+
+import numpy as np
+
+from . import _ensemble, defaults, integrate
+from .model import ODEModel
+from .settings import Settings
+
+
+def _finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
+    if model.period is not None:
+        value = 4 * s.steps_per_period
+        return "steps_per_period", value, s.replace(steps_per_period=value)
+    value = s.dt / 4
+    return "dt", value, s.replace(dt=value)
+
+
+def _settled_share(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
+    probe = s.replace(linear_stability=False, workers=1)
+    out = _ensemble.run(model, probe, lambda idx: y0[idx], len(y0), progress=False)
+    return int(np.sum(out.status == integrate.SETTLED))
+
+
+def explain(model: ODEModel, s: Settings, out: _ensemble.Outcome, n: int) -> str | None:
+    """A hint when many trials failed (None when few did)."""
+    unresolved, diverged = int(out.counts[-2]), int(out.counts[-1])
+    parts = []
+    if unresolved > defaults.FAILED_SHARE * n:
+        parts.append(_unresolved(model, s, out, n, unresolved))
+    if diverged > defaults.FAILED_SHARE * n:
+        name, value, _ = _finer(model, s)
+        parts.append(
+            f"{diverged / n:.0%} of trials ({diverged} of {n}) diverged (a state beyond "
+            f"divergence_bound={s.divergence_bound:g}, or not finite): the model may be "
+            f"unbounded from there, or the step too coarse for RK4 (try {name}={value:g})."
+        )
+    return " ".join(parts) or None
+
+
+def _unresolved(model, s, out, n: int, unresolved: int) -> str:
+    head = (
+        f"{unresolved / n:.0%} of trials ({unresolved} of {n}) ended unresolved (not "
+        f"settled within max_blocks={s.max_blocks})."
+    )
+    if out.status is None:  # counts only: nothing to re-run
+        return head + " Rerun with keep_trials=True to have their cause diagnosed."
+    which = np.flatnonzero(out.status == integrate.UNRESOLVED)[: defaults.PROBE_TRIALS]
+    y0 = np.ascontiguousarray(out.initial[which])
+    name, value, finer = _finer(model, s)
+    longer = 3 * s.max_blocks
+    by_step = _settled_share(model, finer, y0)
+    by_time = _settled_share(model, s.replace(max_blocks=longer), y0)
+    m = len(y0)
+    probe = (
+        f" Of {m} of them run again, {by_step} settle with a 4x finer step ({name}={value:g})"
+        f" and {by_time} with max_blocks={longer}."
+    )
+    if by_step >= m / 2 and by_step >= by_time:
+        advice = f" The step is too coarse for this vector field: pass {name}={value:g}."
+    elif by_time >= m / 2:
+        advice = f" Their transients are slow: pass max_blocks={longer}."
+    else:
+        advice = (
+            " Neither settles them: their motion does not pass the settle test (a period "
+            f"above max_period={s.max_period}, or a residual that stays above "
+            f"settle_tol={s.settle_tol:g}); see docs/limitations.md."
+        )
+    return head + probe + advice

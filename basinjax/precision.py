@@ -1,0 +1,80 @@
+"""Choosing n from the precision asked for: a sequential rule with valid intervals.
+
+`basin_stability(..., precision=h)` integrates `n0` trials, then doubles the number
+(reusing the trials already done) until every attractor's interval has a half-width
+of at most `h`, or the budget `n` is reached. Stopping when an interval looks narrow
+enough biases naive intervals: the rule would stop preferentially on samples whose
+estimate happens to give a narrow interval. Here look `k` (k = 0, 1, ...) uses Wilson
+intervals at level 1 - alpha / 2^(k+1), with alpha = 1 - confidence. The error
+probabilities of all looks sum to at most alpha (Bonferroni), so the interval
+reported at whatever look the rule stops has coverage of at least `confidence`,
+for every attractor. The price: at the k-th look the interval is computed at a
+higher level (look 3: 99.4% for a 95% guarantee), i.e. somewhat more trials than a
+fixed n of the same width would need. `tests/test_precision_rule.py` shows the
+coverage by simulation.
+"""
+
+from collections.abc import Callable
+
+import numpy as np
+
+from . import defaults
+from .results import wilson
+
+
+def look_level(k: int, confidence: float) -> float:
+    """Confidence level of the Wilson intervals at look k."""
+    return 1.0 - (1.0 - confidence) / 2 ** (k + 1)
+
+
+def looks(n0: int, n_max: int) -> list[int]:
+    """Trials at each look: n0, 2 n0, 4 n0, ..., ending at n_max."""
+    out = [min(n0, n_max)]
+    while out[-1] < n_max:
+        out.append(min(2 * out[-1], n_max))
+    return out
+
+
+def half_width(counts: np.ndarray, n: int, level: float) -> float:
+    """The largest Wilson half-width over the categories."""
+    low, high = wilson(counts, n, level)
+    return float(np.max((high - low) / 2))
+
+
+def run_until(
+    counts_at: Callable[[int], np.ndarray],
+    precision: float,
+    n_max: int,
+    *,
+    n0: int = defaults.PRECISION_FIRST,
+    confidence: float = defaults.CONFIDENCE,
+) -> tuple[int, int, np.ndarray]:
+    """Apply the rule to `counts_at(n)` (counts per category among the first n
+    trials): returns `(n, look, counts)` where it stopped."""
+    for k, n in enumerate(looks(n0, n_max)):
+        counts = np.asarray(counts_at(n))
+        if half_width(counts, n, look_level(k, confidence)) <= precision:
+            break
+    return n, k, counts
+
+
+class Kept:
+    """Finished trials kept in memory from one look to the next: the two methods of a
+    store that `_ensemble.run` uses, so that a look integrates only its new trials."""
+
+    def __init__(self):
+        self._parts = []
+
+    def parts(self):
+        return list(self._parts)
+
+    def write(self, out) -> None:
+        self._parts.append(out)
+
+
+def check_precision(precision) -> float:
+    from ._validate import is_real
+
+    if not is_real(precision) or not 0 < float(precision) < 0.5:
+        raise ValueError(f"`precision` must be a half-width in (0, 0.5); got {precision!r}.")
+    return float(precision)

@@ -1,0 +1,45 @@
+site_name: basinjax
+site_description: Sample-based basin stability of multi-DoF dynamical systems, in JAX.
+repo_name: basinjax
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - Your own model: models.md
+  - Reading results: reading-results.md
+  - The method:
+      - Attractors and their stability: attractors.md
+      - Defaults and why: defaults.md
+  - Long runs, clusters, GPUs: long-runs.md
+  - Performance: performance.md
+  - Limitations: limitations.md
+  - The paper, reproduced: paper.md
+  - Architecture: architecture.md
+  - API reference: api.md
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [.]
+          options:
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: false
+            heading_level: 3
+            members_order: source
+            docstring_style: google
+            show_signature_annotations: false
+            separate_signature: true

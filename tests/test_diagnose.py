@@ -1,0 +1,43 @@
+"""A run with many unresolved trials says why and what to change (issue 13).
+
+The model: a stick-slip oscillator (a mass on a belt, friction falling with the
+sliding speed, smoothed over 1e-3). Its friction law is stiff where the mass sticks:
+at the default dt = 0.02 the RK4 step chatters there and most trials never settle;
+at dt = 0.005 they settle on the stick-slip cycle. The independent check is that
+following the hint removes the unresolved share.
+"""
+
+import jax.numpy as jnp
+import pytest
+
+import basinjax as bj
+
+RANGES = {"x": (-2, 2), "v": (-2, 2)}
+
+
+def belt(t, y, args):
+    x, v = y
+    rel = args["vb"] - v
+    mu = 0.3 + 0.4 * jnp.exp(-jnp.abs(rel) / 0.2)
+    return jnp.stack([v, -x - 0.02 * v + mu * jnp.tanh(rel / 1e-3)])
+
+
+MODEL = bj.ODEModel(belt, ("x", "v"), args={"vb": 0.3}, name="stick_slip")
+
+
+def test_unresolved_trials_are_explained_and_the_hint_works():
+    # max_blocks below observe_after: chatter ends unresolved, not observed as chaos
+    with pytest.warns(RuntimeWarning, match=r"too coarse.*pass dt=0\.005") as record:
+        res = bj.basin_stability(MODEL, RANGES, 200, max_blocks=400, progress=False)
+    assert record[0].filename == __file__  # points at the user's line
+    share = float(res.probability.sel(attractor="unresolved"))
+    assert share > 0.3
+    assert "dt=0.005" in res.attrs["hint"] and "dt=0.005" in bj.table(res)
+    fixed = bj.basin_stability(MODEL, RANGES, 200, max_blocks=400, dt=0.005, progress=False)
+    assert float(fixed.probability.sel(attractor="unresolved")) < 0.05
+    assert "hint" not in fixed.attrs
+
+
+def test_few_failures_say_nothing():
+    res = bj.basin_stability(MODEL, RANGES, 100, max_blocks=400, dt=0.005, progress=False)
+    assert "hint" not in res.attrs and "note:" not in bj.table(res)

@@ -1,0 +1,50 @@
+"""The documentation site builds with warnings as errors, and its API reference shows
+every public name (issue 13)."""
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import basinjax as bj
+
+ROOT = Path(__file__).resolve().parents[1]
+MODULES = {  # public modules: the names a user calls in them
+    "models": ["duffing_pendulum", "church_bell", "driven_pendulum"],
+    "plot": ["histograms", "histogram", "density", "basins", "basins_3d", "sweep"],
+    "defaults": [],  # docs/defaults.md renders the module
+}
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    if importlib.util.find_spec("mkdocs") is None:
+        pytest.fail('mkdocs is missing: pip install ".[docs]" (the test extras include it)')
+    out = tmp_path_factory.mktemp("site")
+    proc = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NO_MKDOCS_2_WARNING": "1"},
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return out
+
+
+def test_every_public_name_is_in_the_api_reference(site):
+    ids = set(re.findall(r'id="(basinjax\.[\w.]+)"', (site / "api" / "index.html").read_text()))
+    expected = [f"basinjax.{n}" for n in bj.__all__ if n not in MODULES]
+    expected += [f"basinjax.{m}.{n}" for m, names in MODULES.items() for n in names]
+    missing = [n for n in expected if n not in ids]
+    assert not missing, missing
+
+
+def test_every_default_is_documented(site):
+    page = (site / "defaults" / "index.html").read_text()
+    names = [n for n in dir(bj.defaults) if n.isupper()]
+    assert names and [n for n in names if f'id="basinjax.defaults.{n}"' not in page] == []
