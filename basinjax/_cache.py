@@ -15,7 +15,7 @@ def enable_compilation_cache(path=None) -> bool:
     A process-wide JAX setting, so basinjax never sets it on import: call this once
     (the `basinjax` command does) to make a second run in a new process skip its
     compilations (~1-3 s each for the engine). `path` defaults to
-    `$BASINJAX_CACHE_DIR` or `~/.cache/basinjax/xla`. A cache the user configured
+    `$BASINJAX_CACHE_DIR` or `~/.cache/basinjax/xla-2`. A cache the user configured
     already is left alone, as is everything when `BASINJAX_NO_CACHE=1`. Returns
     whether a cache is in use.
     """
@@ -23,7 +23,9 @@ def enable_compilation_cache(path=None) -> bool:
         return False
     if jax.config.jax_compilation_cache_dir:  # the user chose one: leave it
         return True
-    default = Path.home() / ".cache" / "basinjax" / "xla"
+    # xla-2: entries of the bounded cache (JAX keeps an access time beside each one;
+    # entries written unbounded have none, and evicting them warns)
+    default = Path.home() / ".cache" / "basinjax" / "xla-2"
     path = Path(path or os.environ.get("BASINJAX_CACHE_DIR", default))
     try:
         path.mkdir(parents=True, exist_ok=True)

@@ -19,13 +19,25 @@ from .model import ODEModel
 from .stability import check_model, resolve_settings
 
 
+def _is_value(spec) -> bool:
+    return isinstance(spec, numbers.Real) and not isinstance(spec, bool)
+
+
 def _check_grid(model: ODEModel, grid, fixed):
-    if not isinstance(grid, dict) or not 1 <= len(grid) <= 3:
+    if not isinstance(grid, dict):
+        raise ValueError(f"`grid` must be a dict name -> (low, high, points); got {grid!r}.")
+    # A single number holds a coordinate fixed, as in `basin_stability`'s ranges.
+    values = {n: v for n, v in grid.items() if _is_value(v)}
+    grid = {n: v for n, v in grid.items() if n not in values}
+    if not 1 <= len(grid) <= 3:
         raise ValueError(
-            "`grid` must be a dict of 1 to 3 coordinates name -> (low, high, points); "
-            f"got {grid!r}."
+            "`grid` must have 1 to 3 coordinates name -> (low, high, points) (single "
+            f"numbers hold the others fixed); got {len(grid)}."
         )
-    fixed = dict(fixed or {})
+    both = set(values) & set(fixed or {})
+    if both:
+        raise ValueError(f"{sorted(both)} are given a value in both `grid` and `fixed`.")
+    fixed = {**dict(fixed or {}), **values}
     axes = {}
     for name, spec in grid.items():
         if name not in model.names:
@@ -114,9 +126,12 @@ def basins_grid(
     **Arguments:**
 
     - `model`: an `ODEModel`.
-    - `grid`: `{name: (low, high, points)}` for 1 to 3 coordinates, e.g.
-        `{"phi": (-pi, pi, 200), "phidot": (-4, 4, 200)}`.
-    - `fixed`: values of the other coordinates, e.g. `{"x": -0.18, "xdot": 1.70}`.
+    - `grid`: `{name: (low, high, points)}` for 1 to 3 coordinates, and a single
+        number for each other coordinate (held fixed, as in `basin_stability`'s
+        ranges), e.g. `{"phi": (-pi, pi, 200), "phidot": (-4, 4, 200), "x": -0.18,
+        "xdot": 1.70}`.
+    - `fixed`: the same values as a separate dict (the older form), e.g.
+        `{"x": -0.18, "xdot": 1.70}`.
     - `**settings`: as for `basin_stability`.
 
     **Returns:** an int `DataArray` named `label` with one dim per grid coordinate.

@@ -24,7 +24,7 @@ def _finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
     return "dt", value, s.replace(dt=value)
 
 
-def _settled_share(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
+def _settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
     probe = s.replace(linear_stability=False, workers=1)
     out = _ensemble.run(model, probe, lambda idx: y0[idx], len(y0), progress=False)
     return int(np.sum(out.status == integrate.SETTLED))
@@ -57,8 +57,8 @@ def _unresolved(model, s, out, n: int, unresolved: int) -> str:
     y0 = np.ascontiguousarray(out.initial[which])
     name, value, finer = _finer(model, s)
     longer = 3 * s.max_blocks
-    by_step = _settled_share(model, finer, y0)
-    by_time = _settled_share(model, s.replace(max_blocks=longer), y0)
+    by_step = _settled_count(model, finer, y0)
+    by_time = _settled_count(model, s.replace(max_blocks=longer), y0)
     m = len(y0)
     probe = (
         f" Of {m} of them run again, {by_step} settle with a 4x finer step ({name}={value:g})"

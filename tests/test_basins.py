@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+import xarray as xr
 
 import basinjax as bj
 from basinjax.models.duffing import CASES, PAPER_RANGES
@@ -34,6 +35,9 @@ def test_grid_points_match_basin_stability_of_a_section(model):
         model, {"phi": (-math.pi, math.pi, 7), "phidot": (-4, 4, 5)}, fixed, progress=False
     )
     assert grid.dims == ("phi", "phidot") and grid.shape == (7, 5)
+    # fixed values inside `grid`, as `basin_stability`'s ranges take them: the same grid
+    inline = {"phi": (-math.pi, math.pi, 7), "phidot": (-4, 4, 5), **fixed}
+    xr.testing.assert_identical(bj.basins_grid(model, inline, progress=False), grid)
     np.testing.assert_allclose(grid.phi.values, np.linspace(-math.pi, math.pi, 7))
     names = bj.basins.attractor_names(grid)
     assert names[:2] == ["I", "II"]

@@ -37,8 +37,12 @@ def test_histogram_has_error_bars_and_reference_line(res, tmp_path):
 
 def test_histograms_figure_has_one_panel_per_coordinate(res, tmp_path):
     fig = bj.plot.histograms(res, attractors=["I", "II"])
-    assert len(fig.axes) == 4
+    assert len(fig.axes) == 4  # two attractors overlaid, one panel per coordinate
     _save(fig, tmp_path, "hists")
+    many = ["I", "II", "unresolved", "diverged"]  # beyond OVERLAY_MAX: a row each
+    fig = bj.plot.histograms(res, attractors=many)
+    assert len(fig.axes) == 4 * len(many)
+    assert [ax.get_ylabel() for ax in fig.axes[::4]] == [f"P({a})" for a in many]
 
 
 def test_density_masks_sparse_cells(res, tmp_path):
