@@ -31,7 +31,9 @@ def _settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
 
 
 def explain(model: ODEModel, s: Settings, out: _ensemble.Outcome, n: int) -> str | None:
-    """A hint when many trials failed (None when few did)."""
+    """A hint when many trials failed (None when few did, or `s.diagnose` is off)."""
+    if not s.diagnose:
+        return None
     unresolved, diverged = int(out.counts[-2]), int(out.counts[-1])
     parts = []
     if unresolved > defaults.FAILED_SHARE * n:

@@ -22,6 +22,8 @@ class Settings:
     - `dt`, `sample_dt`: step and observation interval of autonomous models.
     - `window`, `max_period`: blocks examined by the settle test; longest period found.
     - `judge_every`: blocks between two settle tests of a trial.
+    - `diagnose`: when many trials fail, run a few again to say why
+        (`basinjax.diagnose`); off where trials are cut short on purpose.
     - `min_blocks`, `max_blocks`: shortest and longest transient, in blocks (forcing
         periods, or `sample_dt` intervals).
     - `settle_tol`, `period_tol`, `cluster_tol`, `rest_tol`: tolerances of settling,
@@ -63,6 +65,7 @@ class Settings:
     stat_z: float = defaults.STAT_Z
     lyapunov_blocks: int = defaults.LYAPUNOV_BLOCKS
     linear_stability: bool = True
+    diagnose: bool = True
     lanes: int = defaults.LANES
     chunk_size: int = defaults.CHUNK_SIZE
     max_attractors: int = defaults.MAX_ATTRACTORS

@@ -116,6 +116,10 @@ def basin_stability(
     seed = check_seed(seed)
     if not isinstance(keep_trials, bool):
         raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
+    if precision is not None:
+        precision = sequential.check_precision(precision)
+        if store is not None or client is not None:
+            raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
     check_memory(n, _ensemble.per_trial_bytes(model, keep_trials), keep_trials)
     s = resolve_settings(model, settings)
     dtype = as_dtype(s.dtype)
@@ -141,9 +145,7 @@ def basin_stability(
         **admissible,
     }
     if precision is not None:
-        if store is not None or client is not None:
-            raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
-        return _until_precise(model, s, initial, n, seed, attrs, precision, progress, keep_trials)
+        return _until_precise(model, s, initial, n, attrs, precision, progress, keep_trials)
     opened = _open_store(store, model, s, n, attrs) if store is not None else None
     try:
         out = _ensemble.run(
@@ -172,9 +174,8 @@ def _explained(model, s, out, n: int, attrs: dict) -> dict:
     return attrs
 
 
-def _until_precise(model, s, initial, n_max, seed, attrs, precision, progress, keep_trials):
+def _until_precise(model, s, initial, n_max, attrs, target: float, progress, keep_trials):
     """basin_stability with n chosen by the sequential rule of `basinjax.precision`."""
-    target = sequential.check_precision(precision)
     kept = sequential.Kept()
     quick = s.replace(linear_stability=False)  # looks need counts only
 

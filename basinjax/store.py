@@ -45,7 +45,7 @@ LOCK = ".lock"
 FORMAT = "basinjax-store-2"
 FIELDS = ("idx", "status", "blocks", "features", "disc", "final")
 # Settings that change only speed, never results: a run may resume with others.
-NEUTRAL_SETTINGS = ("setting_lanes", "setting_chunk_size", "setting_workers")
+NEUTRAL_SETTINGS = ("setting_lanes", "setting_chunk_size", "setting_workers", "setting_diagnose")
 
 
 class StoreMismatch(ValueError):

@@ -85,7 +85,9 @@ def _blowup_model():
 
 
 def test_diverging_trials_are_labelled_not_dropped():
-    res = bj.basin_stability(_blowup_model(), {"q": (-1.0, 1.0)}, 64, progress=False, max_blocks=60)
+    res = bj.basin_stability(
+        _blowup_model(), {"q": (-1.0, 1.0)}, 64, progress=False, max_blocks=60, diagnose=False
+    )
     assert res.sizes["trial"] == 64
     assert float(res.probability.sum()) == 1.0
     q0 = res.q.values
@@ -98,7 +100,9 @@ def test_diverging_trials_are_labelled_not_dropped():
 
 def test_nan_vector_field_is_diverged():
     model = bj.ODEModel(lambda t, y, a: jnp.where(y[0] > 0, jnp.nan, -y), ("q",))
-    res = bj.basin_stability(model, {"q": (-1.0, 1.0)}, 32, progress=False, max_blocks=60)
+    res = bj.basin_stability(
+        model, {"q": (-1.0, 1.0)}, 32, progress=False, max_blocks=60, diagnose=False
+    )
     is_div = res.label.values == list(res.attractor.values).index("diverged")
     np.testing.assert_array_equal(is_div, res.q.values > 0)
     assert int(res["count"].sum()) == 32
@@ -110,7 +114,7 @@ def test_quasiperiodic_trials_are_unresolved():
 
     model = bj.ODEModel(vf, ("q", "p"), period=2 * math.pi / math.sqrt(2))
     res = bj.basin_stability(
-        model, {"q": (-1, 1), "p": (-1, 1)}, 16, progress=False, max_blocks=100
+        model, {"q": (-1, 1), "p": (-1, 1)}, 16, progress=False, max_blocks=100, diagnose=False
     )
     assert float(res.probability.sel(attractor="unresolved")) == 1.0
     np.testing.assert_array_equal(res.blocks.values, 100)

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 import basinjax as bj
 
 FAST = {
+    "diagnose": False,  # trials are cut short on purpose
     "min_blocks": 24,
     "max_blocks": 40,
     "window": 16,

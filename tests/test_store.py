@@ -152,16 +152,20 @@ def test_a_store_identifies_the_models_code_and_array_args(tmp_path):
         vf = lambda t, y, a: jnp.stack([y[1], -a["c"][0] * y[1] + y[0] - y[0] ** 3])  # noqa: E731
         return bj.ODEModel(vf, ("x", "v"), args={"c": jnp.array(c)})
 
-    bj.basin_stability(with_c([0.3, 1.0]), RANGES, 16, progress=False, store=arr, max_blocks=48)
+    bj.basin_stability(
+        with_c([0.3, 1.0]), RANGES, 16, progress=False, store=arr, max_blocks=48, diagnose=False
+    )
     with pytest.raises(StoreMismatch, match="args"):
-        bj.basin_stability(with_c([0.3, 2.0]), RANGES, 16, progress=False, store=arr, max_blocks=48)
+        bj.basin_stability(
+            with_c([0.3, 2.0]), RANGES, 16, progress=False, store=arr, max_blocks=48, diagnose=False
+        )
     closed = tmp_path / "c"
 
     def capturing(c):
         k = jnp.array(c)
         return bj.ODEModel(lambda t, y, a: jnp.stack([y[1], -k[0] * y[1] - y[0]]), ("x", "v"))
 
-    short = {"progress": False, "store": closed, "max_blocks": 48}
+    short = {"progress": False, "store": closed, "max_blocks": 48, "diagnose": False}
     bj.basin_stability(capturing([0.3]), RANGES, 16, **short)
     with pytest.raises(StoreMismatch, match="code_vector_field"):
         bj.basin_stability(capturing([0.4]), RANGES, 16, **short)

@@ -136,7 +136,7 @@ def test_numpy_scalars_and_arrays_are_still_ranges():
     import numpy as np
 
     ranges = {**PAPER_RANGES, "x": np.array([-1.0, 1.0]), "xdot": np.float64(0.5)}
-    res = bj.basin_stability(MODEL, ranges, 4, progress=False, max_blocks=48)
+    res = bj.basin_stability(MODEL, ranges, 4, progress=False, max_blocks=48, diagnose=False)
     assert float(res.x.min()) >= -1 and float(res.xdot.min()) == 0.5
 
 
