@@ -13,21 +13,17 @@ import xarray as xr
 
 from . import _ensemble
 from ._float64 import float64
-from ._validate import check_positive_int
+from ._validate import check_positive_int, is_real
 from .integrate import as_dtype
 from .model import ODEModel
 from .stability import check_model, resolve_settings
-
-
-def _is_value(spec) -> bool:
-    return isinstance(spec, numbers.Real) and not isinstance(spec, bool)
 
 
 def _check_grid(model: ODEModel, grid, fixed):
     if not isinstance(grid, dict):
         raise ValueError(f"`grid` must be a dict name -> (low, high, points); got {grid!r}.")
     # A single number holds a coordinate fixed, as in `basin_stability`'s ranges.
-    values = {n: v for n, v in grid.items() if _is_value(v)}
+    values = {n: v for n, v in grid.items() if is_real(v)}
     grid = {n: v for n, v in grid.items() if n not in values}
     if not 1 <= len(grid) <= 3:
         raise ValueError(

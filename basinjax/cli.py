@@ -181,7 +181,7 @@ def _plot(args) -> int:
     plt.close(fig)
     for a_name, b_name in pairs:
         dens = basinjax.density_2d(res, (a_name, b_name), bins=args.bins)
-        blank = int((dens.trials < defaults.MIN_CELL_TRIALS).sum())
+        blank = basinjax.conditional.blank_cells(dens)
         print(
             f"density {a_name},{b_name}: {dens.trials.size} cells, {blank} blank "
             f"(< {defaults.MIN_CELL_TRIALS} trials)"

@@ -126,6 +126,11 @@ def _dispersion(p: np.ndarray, trials: np.ndarray) -> np.ndarray:
     return np.concatenate([edge, z, edge], axis=1) if p.shape[1] >= 3 else np.full_like(p, np.nan)
 
 
+def blank_cells(dens: xr.Dataset, min_trials: int = defaults.MIN_CELL_TRIALS) -> int:
+    """Cells of a `density_2d` result that plots mask (fewer than `min_trials`)."""
+    return int((dens.trials < min_trials).sum())
+
+
 def density_bins(n: int) -> int:
     """Bins per axis for `n` trials: ~`DENSITY_TRIALS_PER_CELL` a cell, 4 to
     `DENSITY_BINS`."""

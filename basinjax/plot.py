@@ -6,11 +6,14 @@ attractor from matplotlib's `tab10`, grey for `unresolved`, black for `diverged`
 density plots use the perceptual `viridis` with masked (blank) sparse cells.
 """
 
+import itertools
+
 import numpy as np
 import xarray as xr
 
 from . import defaults
 from .basins import attractor_names
+from .conditional import blank_cells
 
 FAILURES = ("unresolved", "diverged")
 _MARKERS = ("o", "s", "^", "v", "D", "P", "X", "<", ">", "*")
@@ -66,7 +69,7 @@ def histogram(
     dim = next(d for d in hist.probability.dims if d != "attractor")
     x = hist[dim]
     col = colours(hist.attractor.values)
-    mark = dict(zip(hist.attractor.values, _MARKERS * 4, strict=False))
+    mark = dict(zip(hist.attractor.values, itertools.cycle(_MARKERS)))
     for a in _present(hist, attractors):
         h = hist.sel(attractor=a)
         p = h.probability.values
@@ -168,7 +171,7 @@ def density(
         bar = ax.figure.colorbar(mesh, ax=ax, label=f"P({attractor} | cell)")
         bar.ax.axhline(overall, color="white", lw=2)
         bar.ax.axhline(overall, color="black", lw=1, ls="--")
-    blank = int((dens.trials < min_trials).sum())
+    blank = blank_cells(dens, min_trials)
     if blank:
         ax.annotate(
             f"{blank} of {dens.trials.size} cells blank (< {min_trials} trials)",

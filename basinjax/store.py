@@ -152,24 +152,7 @@ class Store:
             tmp.unlink()
 
     def _index(self) -> dict[str, dict]:
-        """Listed parts by name. A torn last line (a crash while appending) is dropped."""
-        f = self.path / INDEX
-        if not f.exists():
-            return {}
-        lines = f.read_text().splitlines(keepends=True)
-        entries = {}
-        for i, line in enumerate(lines):
-            try:
-                if not line.endswith("\n"):
-                    raise ValueError
-                e = json.loads(line)
-                entries[e["name"]] = e
-            except (ValueError, KeyError, TypeError):
-                if i != len(lines) - 1:
-                    raise StoreMismatch(
-                        f"`store` {str(self.path)!r}: {INDEX} is damaged at line {i + 1}."
-                    ) from None
-        return entries
+        return _read_index(self.path)
 
     def parts(self):
         """The stored batches; verifies each one, and puts the index right first."""
@@ -247,18 +230,31 @@ class Store:
                 os.fsync(fh.fileno())
 
 
+def _read_index(path: Path) -> dict[str, dict]:
+    """Listed parts by name. A torn last line (a crash while appending) is dropped."""
+    f = path / INDEX
+    if not f.exists():
+        return {}
+    lines = f.read_text().splitlines(keepends=True)
+    entries = {}
+    for i, line in enumerate(lines):
+        try:
+            if not line.endswith("\n"):
+                raise ValueError
+            e = json.loads(line)
+            entries[e["name"]] = e
+        except (ValueError, KeyError, TypeError):
+            if i != len(lines) - 1:
+                raise StoreMismatch(
+                    f"`store` {str(path)!r}: {INDEX} is damaged at line {i + 1}."
+                ) from None
+    return entries
+
+
 def stored_trials(path) -> int:
-    """Trials a store lists as finished (0 if there is none yet), unverified: for
-    reports such as the CLI's speed, which must not count trials read back."""
-    f = Path(path) / INDEX
-    total = 0
-    if f.exists():
-        for line in f.read_text().splitlines():
-            try:
-                total += int(json.loads(line)["count"])
-            except (ValueError, KeyError, TypeError):
-                continue  # a torn last line: `parts` drops it too
-    return total
+    """Trials a store lists as finished (0 if there is none yet), the parts unverified:
+    for reports such as the CLI's speed, which must not count trials read back."""
+    return sum(int(e["count"]) for e in _read_index(Path(path)).values())
 
 
 @contextmanager
