@@ -17,6 +17,7 @@ from ._cache import enable_compilation_cache as enable_compilation_cache
 from .basins import attractor_names as attractor_names
 from .basins import basins_grid as basins_grid
 from .basins import classify as classify
+from .conditional import compactness as compactness
 from .conditional import density_2d as density_2d
 from .conditional import histogram_1d as histogram_1d
 from .floquet import Orbit as Orbit
@@ -33,7 +34,12 @@ from .settings import Settings as Settings
 from .stability import basin_stability as basin_stability
 from .store import StoreInUse as StoreInUse
 from .store import StoreMismatch as StoreMismatch
+from .structure import basin_entropy as basin_entropy
+from .structure import fractal_test as fractal_test
+from .structure import uncertainty_exponent_grid as uncertainty_exponent_grid
+from .structure import wada_test as wada_test
 from .sweep import sweep as sweep
+from .uncertainty import uncertainty_exponent as uncertainty_exponent
 
 __version__ = "0.1.0"
 
@@ -52,6 +58,12 @@ __all__ = [
     "StoreInUse",
     "StoreMismatch",
     "attractor_names",
+    "basin_entropy",
+    "compactness",
+    "fractal_test",
+    "uncertainty_exponent",
+    "uncertainty_exponent_grid",
+    "wada_test",
     "enable_compilation_cache",
     "load_result",
     "table",

@@ -111,6 +111,35 @@ def histogram_1d(res: xr.Dataset, coord: str, bins: int = defaults.HISTOGRAM_BIN
     return out
 
 
+def compactness(res: xr.Dataset, bins: int = defaults.HISTOGRAM_BINS) -> xr.Dataset:
+    """The paper's compactness reading as numbers: `roughness` of every attractor's
+    1-D histogram along every sampled coordinate (`histogram_1d`).
+
+    ~1: the probability varies smoothly with that coordinate (a compact basin in that
+    direction, Brzeski et al. 2018's "clear trend"); >> 1: it jumps from bin to bin
+    beyond sampling noise (a scattered, fractal-like basin). Basin entropy and the
+    uncertainty exponent (`basinjax.structure`, `basinjax.uncertainty`) measure the
+    same tangling directly; roughness needs no grid and no new integration.
+
+    **Returns:** a Dataset over (`attractor`, `coordinate`) with `roughness`, and
+    `trials_per_bin` (below ~100 roughness cannot see structure: read it with that).
+    """
+    _check(res, (), (bins,))
+    ranges = json.loads(res.attrs.get("ranges", "{}"))
+    coords = [c for c, (lo, hi) in ranges.items() if lo < hi and c in res.coords]
+    if not coords:
+        raise ValueError("`res` has no sampled coordinate (its `ranges` attr is missing).")
+    rough = [histogram_1d(res, c, bins)["roughness"] for c in coords]
+    out = xr.concat(rough, dim=xr.DataArray(coords, dims="coordinate", name="coordinate"))
+    return xr.Dataset(
+        {
+            "roughness": out.transpose("attractor", "coordinate"),
+            "trials_per_bin": ((), res.sizes["trial"] / bins, {"long_name": "mean trials a bin"}),
+        },
+        attrs={"bins": bins, "method": "compactness (histogram roughness)"},
+    )
+
+
 def _dispersion(p: np.ndarray, trials: np.ndarray) -> np.ndarray:
     """z of each interior bin against the mean of its neighbours (NaN at the ends)."""
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -217,3 +217,39 @@ At least 4 bins per axis are used whatever n."""
 MIN_CELL_TRIALS = 10
 """Density-plot cells with fewer trials are masked (shown blank): below ~10 a cell's
 probability has a standard error above 0.15 and only adds noise to the picture."""
+
+# --- basin structure (`basinjax.structure`, `basinjax.uncertainty`) ------------------------
+
+ENTROPY_BOX = 5
+"""Side of a box, in grid points, for the basin entropy: Daza et al. (2016) use 5 x 5
+boxes. Large enough that a box on a boundary holds both basins in proportions other
+than 0 or 1, small enough that a 200 x 200 grid gives 1,600 boxes."""
+
+FRACTAL_RADIUS = 5
+"""Radius, in grid points, of the balls of the fractal test (Puy et al. 2021 test with
+radii 5-20); their pixelation bias 0.224 r^-1.006 is ~0.04 at 5."""
+
+FRACTAL_BALLS = 1000
+"""Boundary balls of the fractal test (Puy et al. 2021): the standard error of their
+mean entropy is then ~0.005, below the gap between smooth and fractal values."""
+
+WADA_MAX_RADIUS = 10
+"""Neighbourhood radius, in grid points, at which the merged boundaries of the Wada
+test are compared: measured on the Newton fractal of z^3 - 1 (Wada), 3% of its
+boundary points see fewer than three basins within 10 points, at 256 to 1024 points
+a side; three basins meeting at a junction leave 98%. 10 points is 4% of a 256-point
+side: still local."""
+
+WADA_MISMATCH = 0.05
+"""Largest share of boundary points that may miss a basin within `WADA_MAX_RADIUS`
+for the basins to be called Wada: above the Newton fractal's 3%, far below the 98%
+of basins that meet only at a junction."""
+
+UNCERTAINTY_EPSILONS = (1e-4, 3e-4, 1e-3, 3e-3, 1e-2, 3e-2)
+"""Perturbation sizes of the random-pair uncertainty exponent, as shares of each
+coordinate's range: two and a half decades, wide enough for a slope to 0.05 with
+~2,000 pairs a size, and small enough that a smooth boundary looks straight."""
+
+UNCERTAINTY_PAIRS = 2000
+"""Random pairs per perturbation size: the uncertain share f is then known to
+~sqrt(f/2000), ~5% relative at f = 0.2."""

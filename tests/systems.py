@@ -2,7 +2,9 @@
 
 import math
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 import basinjax as bj
 
@@ -76,3 +78,57 @@ def ueda_two_wells() -> bj.ODEModel:
 
 
 UEDA_TWO_WELLS_RANGES = {"x": (-4.0, 4.0), "v": (-4.0, 4.0), "s": (-1.5, 1.5)}
+
+
+# --- maps with published basin structure (issue 14): labels from points, no ODE ---------
+
+CUBE_ROOTS = np.exp(2j * np.pi * np.arange(3) / 3)
+
+
+@jax.jit
+def _newton_steps(z):
+    return jax.lax.fori_loop(0, 80, lambda i, z: z - (z**3 - 1) / (3 * z**2), z)
+
+
+def newton_cubic(points):
+    """Newton's method for z^3 = 1 from (Re z, Im z): the root reached, -1 if none.
+    Its three basins share one boundary, the Julia set (Wada), of box-counting
+    dimension 1.42, so alpha = 0.58 (e.g. Attractors.jl's published example)."""
+    with jax.enable_x64(True):
+        z = np.asarray(_newton_steps(jnp.asarray(points[:, 0] + 1j * points[:, 1])))
+    dist = np.abs(z[:, None] - CUBE_ROOTS[None])
+    with np.errstate(invalid="ignore"):
+        return np.where(np.nanmin(dist, axis=1) < 1e-6, np.nanargmin(dist, axis=1), -1)
+
+
+def nearest_cube_root(points):
+    """The cube root of 1 nearest (Re z, Im z): three basins with straight boundaries
+    meeting at one junction (smooth, alpha = 1, not Wada)."""
+    return np.argmin(np.abs((points[:, 0] + 1j * points[:, 1])[:, None] - CUBE_ROOTS), axis=1)
+
+
+@jax.jit
+def _grebogi_steps(u):
+    def step(i, u):
+        th, x = u  # x_{n+1} = -J0 cos(theta_n), from the old angle
+        new = th + 1.32 * jnp.sin(2 * th) - 0.9 * jnp.sin(4 * th) - x * jnp.sin(th)
+        return jnp.stack([jnp.mod(new, 2 * jnp.pi), -0.3 * jnp.cos(th)])
+
+    return jax.lax.fori_loop(0, 400, step, u)
+
+
+def grebogi_map(points):
+    """The map of Grebogi, McDonald, Ott, Yorke (1983), Phys. Lett. A 99, 415, at
+    a = 1.32, b = 0.9, J0 = 0.3, from (theta, x): fixed point (0, -0.3) -> 0, (pi, 0.3)
+    -> 1, else -1. The paper measures alpha ~ 0.2 (D ~ 1.8)."""
+    with jax.enable_x64(True):
+        th = np.asarray(_grebogi_steps(jnp.asarray(points.T)))[0]
+    return np.where(np.cos(th) > 1 - 1e-6, 0, np.where(np.cos(th) < -1 + 1e-6, 1, -1))
+
+
+def label_grid(labeller, low, high, points):
+    """Labels of a regular grid, points**d, as an int array over the axes."""
+    axes = np.meshgrid(
+        *[np.linspace(lo, hi, points) for lo, hi in zip(low, high, strict=True)], indexing="ij"
+    )
+    return labeller(np.stack([a.ravel() for a in axes], axis=1)).reshape(axes[0].shape)

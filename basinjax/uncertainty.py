@@ -1,0 +1,130 @@
+"""The uncertainty exponent from random pairs of initial conditions, in any dimension.
+
+Grebogi, McDonald, Ott, Yorke (1983), "Final state sensitivity: an obstruction to
+predictability", Phys. Lett. A 99, 415. A pair of initial conditions eps apart is
+*uncertain* when its two ends reach different attractors. The share of uncertain
+pairs scales as f(eps) ~ eps^alpha, and the basin boundary's box-counting dimension
+is D = d - alpha (d: the dimension of the sampled region). alpha = 1 for a smooth
+boundary; alpha < 1 means a fractal one, on which a gain of 10x in precision of the
+initial condition buys only 10^alpha x in certainty of the outcome.
+
+A grid needs points^d trials; random pairs need `pairs` per eps whatever d, which is
+where sampling beats grids (the paper's 4-D spaces). The pairs are drawn uniformly
+in `ranges` and pointed in uniformly random directions; eps is measured in units of
+each coordinate's range, so every coordinate is perturbed in proportion to its range.
+"""
+
+from collections.abc import Callable
+
+import jax.numpy as jnp
+import jax.random as jr
+import numpy as np
+import xarray as xr
+
+from . import defaults
+from ._float64 import float64
+from ._validate import check_positive_int, check_ranges, check_seed
+from .attractors import UNRESOLVED
+from .model import ODEModel
+from .structure import _exponent_dataset, fit_power_law
+
+MIN_UNCERTAIN = 5
+"""Sizes with fewer uncertain pairs are left out of the fit (log f is then too noisy
+for the delta-method weights)."""
+
+
+def _labeller(system, names, progress, settings) -> Callable[[np.ndarray], np.ndarray]:
+    """points -> labels, -1 where there is no attractor (unresolved)."""
+    if isinstance(system, ODEModel):
+        from .basins import classify
+
+        def label(points):
+            da = classify(system, points, progress=progress, **settings)
+            codes = np.asarray(da.values, np.int64)
+            meanings = da.attrs["flag_meanings"].split()
+            return np.where(codes == meanings.index(UNRESOLVED), -1, codes)
+
+        return label
+    if callable(system):
+        if settings:
+            raise TypeError(f"settings {sorted(settings)} apply to an ODEModel only.")
+        return lambda points: np.asarray(system(points)).astype(np.int64)
+    raise TypeError(f"`system` must be an ODEModel or a function points -> labels; got {system!r}.")
+
+
+def _pairs(seed: int, m: int, pairs: int, low, high, eps) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform starts and their partners eps away in a random direction, (m, pairs, d)."""
+    key = jr.key(seed)
+    shape = (m, pairs, len(low))
+    u = np.asarray(jr.uniform(jr.fold_in(key, 0), shape, jnp.float64))
+    g = np.asarray(jr.normal(jr.fold_in(key, 1), shape, jnp.float64))
+    varied = high > low
+    start = np.where(varied, low + u * (high - low), low)
+    g = np.where(varied, g, 0.0)
+    direction = g / np.linalg.norm(g, axis=-1, keepdims=True)
+    partner = start + np.asarray(eps)[:, None, None] * (high - low) * direction
+    return start, partner
+
+
+@float64
+def uncertainty_exponent(
+    system: ODEModel | Callable,
+    ranges: dict,
+    pairs: int = defaults.UNCERTAINTY_PAIRS,
+    *,
+    epsilons=defaults.UNCERTAINTY_EPSILONS,
+    seed: int = 0,
+    progress: bool = True,
+    **settings,
+) -> xr.Dataset:
+    """Uncertainty exponent alpha and boundary dimension D from random pairs.
+
+    **Arguments:**
+
+    - `system`: an `ODEModel` (pairs are labelled by `basinjax.classify`, in one run),
+        or a function from points (m, d) to int labels, -1 for "no attractor" (a map,
+        or a model of your own); `ranges`' keys then give the coordinate order.
+    - `ranges`: as for `basin_stability`; coordinates held fixed are not perturbed.
+    - `pairs`: pairs per size (default `defaults.UNCERTAINTY_PAIRS`).
+    - `epsilons`: perturbation sizes, shares of each coordinate's range (default
+        `defaults.UNCERTAINTY_EPSILONS`).
+    - `**settings`: as for `basin_stability` (ODEModel only).
+
+    **Returns:** a Dataset over `epsilon` with `uncertain` (share of uncertain pairs),
+    `pairs` (pairs with both ends on an attractor), and `alpha`, `alpha_stderr` (the
+    weighted least-squares slope of log f on log eps, weights from the binomial
+    variance of f) and `dimension` = d - alpha, d the number of varied coordinates.
+    """
+    names = system.names if isinstance(system, ODEModel) else tuple(ranges or {})
+    low, high = check_ranges(ranges, names)
+    if not (high > low).any():
+        raise ValueError("`ranges` holds every coordinate fixed: there is nothing to perturb.")
+    pairs = check_positive_int(pairs, "pairs", minimum=10)
+    seed = check_seed(seed)
+    eps = np.asarray(epsilons, float)
+    if eps.ndim != 1 or len(np.unique(eps)) < 3 or not ((eps > 0) & (eps < 1)).all():
+        raise ValueError(f"`epsilons` must hold at least 3 distinct sizes in (0, 1); got {eps}.")
+    label = _labeller(system, names, progress, settings)
+    start, partner = _pairs(seed, len(eps), pairs, low, high, eps)
+    d = start.shape[-1]
+    both = label(np.concatenate([start.reshape(-1, d), partner.reshape(-1, d)]))
+    a, b = both[: start[..., 0].size], both[start[..., 0].size :]
+    a, b = a.reshape(len(eps), pairs), b.reshape(len(eps), pairs)
+    ok = (a >= 0) & (b >= 0)
+    used = ok.sum(axis=1)
+    uncertain = ((a != b) & ok).sum(axis=1)
+    f = uncertain / np.maximum(used, 1)
+    fit = uncertain >= MIN_UNCERTAIN
+    if fit.sum() < 3:
+        raise ValueError(
+            f"only {int(fit.sum())} size(s) gave {MIN_UNCERTAIN}+ uncertain pairs "
+            f"({uncertain.tolist()} of {used.tolist()}): use larger `epsilons` or more `pairs`."
+        )
+    weights = used[fit] * f[fit] / np.maximum(1 - f[fit], 1 / used[fit])
+    alpha, se = fit_power_law(eps[fit], f[fit], weights)
+    extra = {"pairs": ("epsilon", used, {"long_name": "pairs with both ends on an attractor"})}
+    ds = _exponent_dataset(
+        "epsilon", eps, f, alpha, se, int((high > low).sum()), "random pairs", extra
+    )
+    ds.attrs.update(seed=seed, pairs_per_size=pairs)
+    return ds
