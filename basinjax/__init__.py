@@ -20,6 +20,7 @@ from .basins import classify as classify
 from .conditional import compactness as compactness
 from .conditional import density_2d as density_2d
 from .conditional import histogram_1d as histogram_1d
+from .continuation import continuation as continuation
 from .floquet import Orbit as Orbit
 from .floquet import fixed_point as fixed_point
 from .floquet import refine_orbit as refine_orbit
@@ -31,6 +32,7 @@ from .results import open_result as open_result
 from .results import save as save
 from .results import table as table
 from .settings import Settings as Settings
+from .shock import minimal_fatal_shock as minimal_fatal_shock
 from .stability import basin_stability as basin_stability
 from .store import StoreInUse as StoreInUse
 from .store import StoreMismatch as StoreMismatch
@@ -39,6 +41,7 @@ from .structure import fractal_test as fractal_test
 from .structure import uncertainty_exponent_grid as uncertainty_exponent_grid
 from .structure import wada_test as wada_test
 from .sweep import sweep as sweep
+from .tipping import tipping_probabilities as tipping_probabilities
 from .uncertainty import uncertainty_exponent as uncertainty_exponent
 
 __version__ = "0.1.0"
@@ -60,7 +63,10 @@ __all__ = [
     "attractor_names",
     "basin_entropy",
     "compactness",
+    "continuation",
     "fractal_test",
+    "minimal_fatal_shock",
+    "tipping_probabilities",
     "uncertainty_exponent",
     "uncertainty_exponent_grid",
     "wada_test",

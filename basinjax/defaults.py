@@ -253,3 +253,28 @@ coordinate's range: two and a half decades, wide enough for a slope to 0.05 with
 UNCERTAINTY_PAIRS = 2000
 """Random pairs per perturbation size: the uncertain share f is then known to
 ~sqrt(f/2000), ~5% relative at f = 0.2."""
+
+# --- continuation (`basinjax.continuation`) -----------------------------------------------
+
+CONTINUATION_SEEDS = 16
+"""Trials per parameter value started on the previous value's attractors (taken in
+turn): 16 covers every attractor of the paper's cases several times over, and costs
+< 1% of a run at the default n."""
+
+MATCH_DISTANCE = 0.25
+"""Largest Chebyshev distance between an attractor's extents at two consecutive
+values, in shares of each coordinate's range, for the two to be one attractor. An
+attractor moves little between close values; one that jumps by a quarter of the
+sampled region has been replaced by another (Attractors.jl's default is no limit,
+which can join a dying attractor to an unrelated newborn)."""
+
+# --- minimal fatal shock (`basinjax.shock`) ----------------------------------------------
+
+SHOCK_DIRECTIONS = 256
+"""Directions searched at once (the coordinate axes both ways, the rest random): in
+2-D neighbours are 0.025 rad apart, and a run holds 256 x 16 = 4,096 kicked states,
+enough to fill the engine's lanes on a CPU."""
+
+SHOCK_TOLERANCE = 1e-4
+"""Width, in state units, of the bracket the fatal kick is narrowed to: 10x finer
+than the 1e-3 the issue asks of the search."""

@@ -152,6 +152,12 @@ def _autonomous_residual(model: ODEModel, scaled: ODEModel, z, y_ref, f_ref):
     return F(z), jax.jacfwd(F)(z)
 
 
+@eqx.filter_jit  # the model's args are traced: one compilation for all its parameters
+def _field_and_jacobian(model: ODEModel, y):
+    f = lambda y: model.vector_field(0.0, y, model.args)  # noqa: E731
+    return f(y), jax.jacfwd(f)(y)
+
+
 def _newton(fun, z0):
     """Newton's method on fun(z) -> (residual, jacobian), on the host.
 
@@ -171,8 +177,8 @@ def fixed_point(model: ODEModel, guess) -> Orbit:
     """A fixed point of an autonomous model near `guess`, with its eigenvalues."""
     if model.period is not None:
         raise ValueError("`fixed_point` is for autonomous models; use `refine_orbit`.")
-    f = lambda y: model.vector_field(0.0, y, model.args)  # noqa: E731
-    y, res, J = _newton(jax.jit(lambda y: (f(y), jax.jacfwd(f)(y))), np.asarray(guess, float))
+    fun = lambda y: _field_and_jacobian(model, y)  # noqa: E731
+    y, res, J = _newton(fun, np.asarray(guess, float))
     eig = np.linalg.eigvals(J)
     return Orbit(
         state=y,
@@ -220,7 +226,10 @@ def refine_orbit(
     if model.period is not None:
         if not isinstance(period, int) or period < 1:
             raise ValueError(f"`period` must be a positive int (forcing periods); got {period!r}.")
-        fun = lambda y: _forced_residual(model, s, y, period)  # noqa: E731
+        # The period as an array: one compilation serves every period (jacfwd goes
+        # through the while loop that a traced trip count makes).
+        periods = jnp.asarray(period, jnp.int32)
+        fun = lambda y: _forced_residual(model, s, y, periods)  # noqa: E731
         y, res, J = _newton(fun, guess)
         mult = np.linalg.eigvals(J + np.eye(model.dim))  # dPhi_P/dy
         return Orbit(

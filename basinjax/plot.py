@@ -301,3 +301,28 @@ def sweep(ds: xr.Dataset, attractors=None, *, ax=None, hide=FAILURES):
     ax.set_ylim(0, 1)
     ax.legend(title="solution", fontsize="small", frameon=False)
     return ax
+
+
+def continuation(ds: xr.Dataset, *, ax=None):
+    """Basin stability against the parameter of a `continuation`, as stacked areas:
+    each band is one matched attractor (its identity kept across values), births
+    and deaths marked with ticks on the top axis."""
+    plt = _plt()
+    ax = ax or plt.figure(figsize=(5.5, 3.4), layout="constrained").add_subplot()
+    name = ds.attrs["parameter"]
+    x = ds[name].values
+    shown = _present(ds, None)
+    col = colours(ds.attractor.values)
+    p = [np.nan_to_num(ds.probability.sel(attractor=a).values) for a in shown]
+    ax.stackplot(x, p, labels=shown, colors=[col[a] for a in shown], alpha=0.85, lw=0)
+    events = [v for v in np.concatenate([ds.born.values, ds.died.values])
+              if np.isfinite(v) and v != x[0]]  # fmt: skip
+    for v in sorted(set(events)):
+        ax.axvline(v, color="k", lw=0.6, ls=":")
+    ax.set_xlabel(name)
+    ax.set_ylabel("basin stability")
+    ax.set_xlim(x.min(), x.max())
+    ax.set_ylim(0, 1)
+    ax.legend(title="attractor", fontsize="small", frameon=False, loc="center left",
+              bbox_to_anchor=(1.0, 0.5))  # fmt: skip
+    return ax

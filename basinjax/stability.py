@@ -25,6 +25,18 @@ def check_model(model) -> None:
         raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
 
 
+def initial_conditions(model: ODEModel, seed: int, low, high):
+    """indices -> initial conditions of those trials: uniform in [low, high), and
+    admissible (by rejection) for a constrained model. Trial i's depend on (seed, i)."""
+
+    def initial(index):
+        if model.constrained:
+            return np.asarray(sampling.draw_admissible(model, seed, index, low, high)[0])
+        return np.asarray(sampling.draw(seed, index, low, high))
+
+    return initial
+
+
 def _admissible_volume(model, seed, low, high) -> dict:
     """Check the constraint can be met and estimate the admissible share of the box."""
     for size in (256, 16_384):  # a quick probe first, then a fixed sample (se ~1.5%)
@@ -126,15 +138,10 @@ def basin_stability(
     model.check_vector_field(dtype)
     low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
 
-    constrained = model.constrained
     admissible = {}
-    if constrained:
+    if model.constrained:
         admissible = _admissible_volume(model, seed, low_j, high_j)
-
-    def initial(index):
-        if constrained:
-            return np.asarray(sampling.draw_admissible(model, seed, index, low_j, high_j)[0])
-        return np.asarray(sampling.draw(seed, index, low_j, high_j))
+    initial = initial_conditions(model, seed, low_j, high_j)
 
     attrs = {
         "seed": seed,

@@ -13,6 +13,34 @@ from .results import probability_vars
 from .stability import basin_stability
 
 
+def parameter_values(values) -> list[float]:
+    """The swept values, all checked before the first run (no finished run is lost to
+    a bad value further on)."""
+    values = list(values)
+    if not values:
+        raise ValueError("`values` must hold at least one parameter value.")
+    for v in values:
+        if not is_real(v):
+            raise TypeError(f"`values` must hold real numbers; got {v!r}.")
+        if not math.isfinite(float(v)):
+            raise ValueError(f"`values` must be finite; got {v!r}.")
+    return [float(v) for v in values]
+
+
+def model_builder(model, name: str) -> Callable[[float], ODEModel]:
+    """value -> the model at that value: `args[name]` replaced, or the user's factory.
+    The value is a numpy scalar, so models at all values share one compilation."""
+    if isinstance(model, ODEModel):
+        if name not in (model.args or {}):
+            raise ValueError(
+                f"`{name}` is not a parameter of {model.name}; it has {sorted(model.args or {})}."
+            )
+        return lambda v: model.with_args(**{name: np.asarray(float(v))})
+    if callable(model):
+        return model
+    raise TypeError(f"`model` must be an ODEModel or a function value -> ODEModel; got {model!r}.")
+
+
 @float64
 def sweep(
     model: ODEModel | Callable[[float], ODEModel],
@@ -41,26 +69,8 @@ def sweep(
     `stderr`, `ci_low`, `ci_high`. Attractors are matched across values by name
     (templates keep them apart), absent ones count 0.
     """
-    values = list(values)
-    if not values:
-        raise ValueError("`values` must hold at least one parameter value.")
-    for v in values:  # all of them before the first run: no finished run lost to a bad one
-        if not is_real(v):
-            raise TypeError(f"`values` must hold real numbers; got {v!r}.")
-        if not math.isfinite(float(v)):
-            raise ValueError(f"`values` must be finite; got {v!r}.")
-    if isinstance(model, ODEModel):
-        if name not in (model.args or {}):
-            raise ValueError(
-                f"`{name}` is not a parameter of {model.name}; it has {sorted(model.args or {})}."
-            )
-        build = lambda v: model.with_args(**{name: np.asarray(float(v))})  # noqa: E731
-    elif callable(model):
-        build = model
-    else:
-        raise TypeError(
-            f"`model` must be an ODEModel or a function value -> ODEModel; got {model!r}."
-        )
+    values = parameter_values(values)
+    build = model_builder(model, name)
     runs, attrs = [], {}
     for v in values:
         res = basin_stability(build(v), ranges, n, seed=seed, progress=progress, **settings)

@@ -52,15 +52,15 @@ def _labeller(system, names, progress, settings) -> Callable[[np.ndarray], np.nd
     raise TypeError(f"`system` must be an ODEModel or a function points -> labels; got {system!r}.")
 
 
-def _pairs(seed: int, m: int, pairs: int, low, high, eps) -> tuple[np.ndarray, np.ndarray]:
-    """Uniform starts and their partners eps away in a random direction, (m, pairs, d)."""
+def _pairs(seed: int, m: int, pairs: int, low, high, eps, moved):
+    """Uniform starts and their partners eps away in a random direction of the `moved`
+    coordinates, both (m, pairs, d)."""
     key = jr.key(seed)
     shape = (m, pairs, len(low))
     u = np.asarray(jr.uniform(jr.fold_in(key, 0), shape, jnp.float64))
     g = np.asarray(jr.normal(jr.fold_in(key, 1), shape, jnp.float64))
-    varied = high > low
-    start = np.where(varied, low + u * (high - low), low)
-    g = np.where(varied, g, 0.0)
+    start = np.where(high > low, low + u * (high - low), low)
+    g = np.where(moved, g, 0.0)
     direction = g / np.linalg.norm(g, axis=-1, keepdims=True)
     partner = start + np.asarray(eps)[:, None, None] * (high - low) * direction
     return start, partner
@@ -73,6 +73,7 @@ def uncertainty_exponent(
     pairs: int = defaults.UNCERTAINTY_PAIRS,
     *,
     epsilons=defaults.UNCERTAINTY_EPSILONS,
+    perturb=None,
     seed: int = 0,
     progress: bool = True,
     **settings,
@@ -88,6 +89,9 @@ def uncertainty_exponent(
     - `pairs`: pairs per size (default `defaults.UNCERTAINTY_PAIRS`).
     - `epsilons`: perturbation sizes, shares of each coordinate's range (default
         `defaults.UNCERTAINTY_EPSILONS`).
+    - `perturb`: the coordinates to perturb (default: every varied one). Perturbing
+        two, with the others still drawn at random, measures how tangled the basins
+        are along that pair of coordinates, as the paper's 2-D density plots show.
     - `**settings`: as for `basin_stability` (ODEModel only).
 
     **Returns:** a Dataset over `epsilon` with `uncertain` (share of uncertain pairs),
@@ -104,8 +108,15 @@ def uncertainty_exponent(
     eps = np.asarray(epsilons, float)
     if eps.ndim != 1 or len(np.unique(eps)) < 3 or not ((eps > 0) & (eps < 1)).all():
         raise ValueError(f"`epsilons` must hold at least 3 distinct sizes in (0, 1); got {eps}.")
+    varied = high > low
+    if perturb is not None:
+        perturb = [perturb] if isinstance(perturb, str) else list(perturb)
+        bad = [p for p in perturb if p not in names or not varied[names.index(p)]]
+        if bad or not perturb:
+            raise ValueError(f"`perturb` must name varied coordinates of {names}; got {perturb}.")
+        varied = np.isin(np.array(names), perturb)
     label = _labeller(system, names, progress, settings)
-    start, partner = _pairs(seed, len(eps), pairs, low, high, eps)
+    start, partner = _pairs(seed, len(eps), pairs, low, high, eps, varied)
     d = start.shape[-1]
     both = label(np.concatenate([start.reshape(-1, d), partner.reshape(-1, d)]))
     a, b = both[: start[..., 0].size], both[start[..., 0].size :]
@@ -126,5 +137,5 @@ def uncertainty_exponent(
     ds = _exponent_dataset(
         "epsilon", eps, f, alpha, se, int((high > low).sum()), "random pairs", extra
     )
-    ds.attrs.update(seed=seed, pairs_per_size=pairs)
+    ds.attrs.update(seed=seed, pairs_per_size=pairs, perturbed=" ".join(np.array(names)[varied]))
     return ds

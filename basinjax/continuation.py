@@ -1,0 +1,224 @@
+"""Continuation of basin stability across a parameter, with attractors matched.
+
+`sweep` matches attractors by name, which is arbitrary for unnamed ones (two fixed
+points are `FPa` and `FPb` in whatever order). `continuation` follows each attractor
+from one parameter value to the next, as Attractors.jl's `AttractorSeedContinueMatch`:
+
+1. **Seed.** At each value the `n` random trials (the same initial conditions at every
+   value, as `basin_stability` with that seed draws them) are joined by `seeds` trials
+   started on the attractors found at the previous value, so an attractor whose basin
+   shrinks below what `n` trials can hit is still found. Seeds are not counted.
+2. **Match.** Each attractor is summarised by its extent, the box [orbit_min,
+   orbit_max] in units of each coordinate's range. Attractors at consecutive values are
+   paired to minimise the summed Chebyshev distance between boxes (the Hungarian
+   method, `scipy.optimize.linear_sum_assignment`); a pair farther apart than
+   `match_distance` is no pair. A matched attractor keeps its identity; an unmatched
+   one at the new value is born there; an unmatched one at the old value dies.
+   Identities are never reused: an attractor that vanishes and reappears is new.
+
+Every value runs the same number of trials through the same engine and only `args`
+change, so the whole continuation compiles the engine once. Values run one after the
+other: seeding needs the previous value's attractors.
+"""
+
+import json
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import xarray as xr
+from scipy.optimize import linear_sum_assignment
+
+from . import _ensemble, defaults, results
+from ._float64 import float64
+from ._validate import check_positive_int, check_ranges, check_seed
+from .attractors import DIVERGED, UNRESOLVED
+from .integrate import as_dtype
+from .model import ODEModel
+from .stability import check_model, initial_conditions, resolve_settings
+from .sweep import model_builder, parameter_values
+
+FAILURES = (UNRESOLVED, DIVERGED)
+
+
+def _run(model, s, initial, n: int, seeds: np.ndarray, progress: bool, label: str):
+    """One value: n counted trials and the seed trials; (result Dataset, seed labels)."""
+
+    def with_seeds(index):
+        y = np.array(initial(index))  # a copy: jax's arrays are read-only
+        extra = index >= n
+        y[extra] = seeds[index[extra] - n]
+        return y
+
+    out = _ensemble.run(model, s, with_seeds, n + len(seeds), progress=progress, description=label)
+    counted = _ensemble.Outcome(
+        np.bincount(out.label[:n], minlength=len(out.names)), out.names, out.descs,
+        out.representative, out.label[:n], out.status[:n], out.blocks[:n], out.initial[:n],
+    )  # fmt: skip
+    return results.build(model, s, counted, {}), out.label[n:]
+
+
+def _extent(res: xr.Dataset, scale: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """The attractors found (not the failure labels) and their boxes in range units."""
+    names = [a for a in res.attractor.values if a not in FAILURES]
+    lo = res.orbit_min.sel(attractor=names).values / scale
+    hi = res.orbit_max.sel(attractor=names).values / scale
+    return names, np.concatenate([lo, hi], axis=1)
+
+
+def match(before: np.ndarray, after: np.ndarray, limit: float) -> dict[int, tuple[int, float]]:
+    """Optimal pairing of attractor boxes: {index after: (index before, distance)}."""
+    if not len(before) or not len(after):
+        return {}
+    dist = np.nanmax(np.abs(before[:, None, :] - after[None, :, :]), axis=2)
+    dist = np.where(np.isfinite(dist), dist, np.inf)
+    cost = np.where(dist <= limit, dist, 1e6 + dist.clip(max=1e6))  # too far: last resort
+    rows, cols = linear_sum_assignment(cost)
+    return {int(c): (int(r), float(dist[r, c])) for r, c in zip(rows, cols, strict=True)
+            if dist[r, c] <= limit}  # fmt: skip
+
+
+def _seed_states(res: xr.Dataset, count: int, fallback: np.ndarray) -> np.ndarray:
+    """`count` initial conditions on the attractors of `res`, taken in turn."""
+    names = [a for a in res.attractor.values if a not in FAILURES]
+    reps = res.representative.sel(attractor=names).values if names else fallback
+    return reps[np.arange(count) % len(reps)]
+
+
+@float64
+def continuation(
+    model: ODEModel | Callable[[float], ODEModel],
+    name: str,
+    values: Sequence[float],
+    ranges: dict,
+    n: int,
+    *,
+    seed: int = 0,
+    seeds: int = defaults.CONTINUATION_SEEDS,
+    match_distance: float = defaults.MATCH_DISTANCE,
+    progress: bool = True,
+    **settings,
+) -> xr.Dataset:
+    """Basin stability across a parameter, each attractor followed by identity.
+
+    **Arguments:**
+
+    - `model`, `name`, `values`: as for `sweep` (values in the order to follow).
+    - `ranges`, `n`, `seed`, `**settings`: as for `basin_stability`; every value uses
+        the same `n` initial conditions.
+    - `seeds`: trials per value started on the previous value's attractors (default
+        `defaults.CONTINUATION_SEEDS`); not counted in the probabilities.
+    - `match_distance`: the largest Chebyshev distance, in shares of each coordinate's
+        range, between an attractor's extent at two consecutive values for it to be
+        the same attractor (default `defaults.MATCH_DISTANCE`).
+
+    **Returns:** a Dataset over (`name`, `attractor`), `attractor` being matched
+    identities (named after the attractor's name where it was born), then `unresolved`
+    and `diverged`: `count`, `probability`, `stderr`, `ci_low`, `ci_high`; `local_name`
+    (its name in a `basin_stability` run at that value, "" where absent), `kind`,
+    `period`, `distance` (to its match at the previous value), `orbit_min`,
+    `orbit_max` (with `state`); and per attractor `born` and `died` (the first value
+    where it is present, and the first after it where it is gone; NaN: never).
+    """
+    values = parameter_values(values)
+    build = model_builder(model, name)
+    first = build(values[0])
+    check_model(first)
+    low, high = check_ranges(ranges, first.names)
+    n = check_positive_int(n, "n")
+    seeds = check_positive_int(seeds, "seeds")
+    seed = check_seed(seed)
+    if not (isinstance(match_distance, int | float) and match_distance > 0):
+        raise ValueError(f"`match_distance` must be a positive number; got {match_distance!r}.")
+    s = resolve_settings(first, settings)
+    dtype = as_dtype(s.dtype)
+    low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
+    scale = np.where(high > low, high - low, 1.0)
+
+    steps, prev, start = [], None, None
+    for k, v in enumerate(values):
+        m = build(v)
+        m.check_vector_field(dtype)
+        initial = initial_conditions(m, seed, low_j, high_j)
+        if prev is None:  # nothing to seed from: more random trials, never counted
+            start = initial(np.arange(n, n + seeds))
+            seeded = start
+        else:
+            seeded = _seed_states(prev, seeds, start)
+        res, _ = _run(m, s, initial, n, seeded, progress, f"{name}={v:g} ({k + 1}/{len(values)})")
+        steps.append(res)
+        prev = res
+    return _assemble(steps, name, values, scale, match_distance, first, s, n, seed, seeds)
+
+
+def _identities(steps, scale, limit):
+    """Per value: {local name: (identity, distance to its match)}; identities in order."""
+    order, used, chains, last = [], set(), [], ([], np.zeros((0, 2 * len(scale))), [])
+    for res in steps:
+        names, boxes = _extent(res, scale)
+        pairs = match(last[1], boxes, limit)
+        here = {}
+        for j, local in enumerate(names):
+            if j in pairs:
+                i, dist = pairs[j]
+                here[local] = (last[2][i], dist)
+            else:  # born here: named after itself, never after one that died
+                ident, bump = local, 2
+                while ident in used:
+                    ident, bump = f"{local}#{bump}", bump + 1
+                used.add(ident)
+                order.append(ident)
+                here[local] = (ident, np.nan)
+        chains.append(here)
+        last = (names, boxes, [here[a][0] for a in names])
+    return chains, order
+
+
+def _assemble(steps, name, values, scale, limit, model, s, n, seed, seeds) -> xr.Dataset:
+    chains, order = _identities(steps, scale, limit)
+    ids = order + list(FAILURES)
+    V, A, D = len(values), len(ids), len(scale)
+    count = np.zeros((V, A), np.int64)
+    local = np.full((V, A), "", dtype=object)
+    kind = np.full((V, A), "", dtype=object)
+    period = np.full((V, A), -1, np.int64)
+    dist = np.full((V, A), np.nan)
+    lo, hi = np.full((V, A, D), np.nan), np.full((V, A, D), np.nan)
+    for k, (res, chain) in enumerate(zip(steps, chains, strict=True)):
+        for a in res.attractor.values:
+            ident, d = chain.get(a, (a, np.nan))
+            j = ids.index(ident)
+            r = res.sel(attractor=a)
+            count[k, j], local[k, j], kind[k, j] = int(r["count"]), a, str(r["kind"].values)
+            period[k, j], dist[k, j] = int(r["period"]), d
+            lo[k, j], hi[k, j] = r.orbit_min.values, r.orbit_max.values
+    present = local != ""
+    born = np.array([values[int(np.argmax(present[:, j]))] for j in range(A)])
+    died = np.full(A, np.nan)
+    for j in range(A):
+        last = V - 1 - int(np.argmax(present[::-1, j]))
+        if last < V - 1:
+            died[j] = values[last + 1]
+    dims = (name, "attractor")
+    data = {
+        "count": (dims, count, {"long_name": "trials"}),
+        **results.probability_vars(count, np.full((V, 1), n), dims),
+        "local_name": (dims, local, {"long_name": "name in a basin_stability run at the value"}),
+        "kind": (dims, kind, {"long_name": "kind of attractor"}),
+        "period": (dims, period, {"long_name": "period (-1: absent)"}),
+        "distance": (dims, dist, {"long_name": "Chebyshev distance to its match at the "
+                                  "previous value, in shares of the ranges"}),
+        "orbit_min": ((*dims, "state"), lo, {"long_name": "minimum over the orbit"}),
+        "orbit_max": ((*dims, "state"), hi, {"long_name": "maximum over the orbit"}),
+        "born": ("attractor", born, {"long_name": f"first {name} where present"}),
+        "died": ("attractor", died, {"long_name": f"first {name} where gone again (NaN: never)"}),
+    }  # fmt: skip
+    extra = {"method": "continuation", "parameter": name, "seed": seed, "seeds": seeds,
+             "match_distance": limit, "n": n, "values": json.dumps(values)}  # fmt: skip
+    attrs = results.provenance(model, s, extra)
+    attrs.pop(f"param_{name}", None)
+    return xr.Dataset(
+        data,
+        coords={name: np.asarray(values), "attractor": np.array(ids, dtype=object),
+                "state": np.array(model.names, dtype=object)},
+        attrs=attrs,
+    )  # fmt: skip

@@ -1,0 +1,152 @@
+"""The minimal fatal shock: the smallest kick that sends a state on an attractor to
+another attractor (Halekotte and Feudel 2020, Sci. Rep. 10, 11783; Attractors.jl's
+`minimal_fatal_shock`).
+
+Vectorised search: every round classifies `directions` x `RADII` kicked states in one
+engine run. The first round scans each of many random directions (and the coordinate
+axes) out to `radius`; later rounds cut each direction's bracket (the last harmless
+radius, the first fatal one) into `RADII` pieces, so the bracket shrinks 16-fold a
+round. Then new directions are drawn around the best one, ever closer, and searched
+the same way. Every reported shock is a kicked state that was integrated and reached
+another attractor: an upper bound on the true minimum, which it approaches to
+`tolerance` where the basin is star-shaped along the search directions (a filament
+of another basin thinner than `radius / RADII` between scan points can be missed).
+
+Each run holds the unkicked state too, and a kick is fatal when its label differs
+from that state's in the same run (names are per run), and is not `unresolved`.
+"""
+
+import jax.random as jr
+import numpy as np
+import xarray as xr
+
+from . import defaults
+from ._float64 import float64
+from ._validate import check_positive_int, check_seed
+from .attractors import UNRESOLVED
+from .basins import classify
+from .model import ODEModel
+from .stability import check_model
+
+RADII = 16
+"""Kicks tested per direction and round: one run of `directions * 16` states narrows
+every direction's bracket 16-fold."""
+
+SPREADS = (0.3, 0.1, 0.03, 0.01)
+"""Angular spreads (radians) of the directions drawn around the best one, one round
+each: 0.01 rad leaves a radial error of ~5e-5 of the shock on a smooth boundary."""
+
+
+def _search(model, state, dirs, top: float, rounds: int, settings):
+    """Bracket the first fatal radius along each direction in (0, top]: (lower, upper,
+    destination, origin); upper is inf where no kick up to `top` is fatal. `lower` is
+    a kick that was integrated and found harmless (0 where none was needed)."""
+    D = len(dirs)
+    lo, hi = np.zeros(D), np.full(D, float(top))
+    live, dest, rows = np.ones(D, bool), np.full(D, "", dtype=object), np.arange(D)
+    for _ in range(rounds):
+        radii = lo[:, None] + (hi - lo)[:, None] * np.arange(1, RADII + 1) / RADII
+        kicked = (state + radii[..., None] * dirs[:, None, :]).reshape(-1, len(state))
+        da = classify(model, np.concatenate([state[None], kicked]), progress=False, **settings)
+        labels = np.array(da.attrs["flag_meanings"].split(), dtype=object)[da.values]
+        origin, labels = labels[0], labels[1:].reshape(radii.shape)
+        fatal = (labels != origin) & (labels != UNRESOLVED)
+        first = np.argmax(fatal, axis=1)
+        found = fatal.any(axis=1) & live
+        lo = np.where(found & (first > 0), radii[rows, first - 1], lo)
+        hi = np.where(found, radii[rows, first], hi)
+        dest = np.where(found, labels[rows, first], dest)
+        live = found
+        if not live.any():
+            break
+    return lo, np.where(live, hi, np.inf), dest, origin
+
+
+def _directions(key, count: int, moved: np.ndarray, around=None, spread=None) -> np.ndarray:
+    g = np.asarray(jr.normal(key, (count, len(moved)), dtype="float64")) * moved
+    if around is not None:
+        g = around + spread * g / np.sqrt(max(moved.sum() - 1, 1))
+        g[0] = around
+    return g / np.linalg.norm(g, axis=1, keepdims=True)
+
+
+@float64
+def minimal_fatal_shock(
+    model: ODEModel,
+    state,
+    radius: float,
+    *,
+    perturb=None,
+    directions: int = defaults.SHOCK_DIRECTIONS,
+    tolerance: float = defaults.SHOCK_TOLERANCE,
+    seed: int = 0,
+    **settings,
+) -> xr.Dataset:
+    """The smallest kick (Euclidean norm, in state units) from `state` to another
+    attractor, searched up to `radius`.
+
+    **Arguments:**
+
+    - `model`: an `ODEModel`.
+    - `state`: a state on the attractor, ordered as `model.names`, e.g.
+        `res.representative.sel(attractor="I")` (for a forced model it is at the
+        forcing phase the trials start from).
+    - `radius`: the largest kick searched.
+    - `perturb`: the coordinates that may be kicked (default all), e.g. velocities
+        only for an impulse.
+    - `directions`: directions searched at once (default `defaults.SHOCK_DIRECTIONS`).
+    - `tolerance`: the search stops when the best bracket is narrower than this, in
+        state units (default `defaults.SHOCK_TOLERANCE`).
+    - `**settings`: as for `basin_stability`.
+
+    **Returns:** a Dataset with `shock` (over `state`: the kick), `size` (its norm),
+    `lower` (the largest harmless kick found along the same direction), `destination`
+    (the attractor it reaches) and `origin` (the attractor of `state`); `size` is inf
+    and `shock` NaN when no kick up to `radius` is fatal.
+    """
+    check_model(model)
+    y = np.asarray(state, float).reshape(-1)
+    if y.shape != (model.dim,) or not np.isfinite(y).all():
+        raise ValueError(f"`state` must be {model.dim} finite numbers ordered as {model.names}.")
+    if not (isinstance(radius, int | float) and np.isfinite(radius) and radius > 0):
+        raise ValueError(f"`radius` must be a positive number; got {radius!r}.")
+    if not (isinstance(tolerance, int | float) and 0 < tolerance < radius):
+        raise ValueError(f"`tolerance` must be in (0, radius); got {tolerance!r}.")
+    directions = check_positive_int(directions, "directions", minimum=2)
+    key = jr.key(check_seed(seed))
+    moved = np.ones(model.dim, bool)
+    if perturb is not None:
+        perturb = [perturb] if isinstance(perturb, str) else list(perturb)
+        if not perturb or any(p not in model.names for p in perturb):
+            raise ValueError(f"`perturb` must name coordinates of {model.names}; got {perturb}.")
+        moved = np.isin(np.array(model.names), perturb)
+    axes = np.concatenate([np.eye(model.dim)[moved], -np.eye(model.dim)[moved]])
+    dirs = np.concatenate([axes, _directions(jr.fold_in(key, 0), directions - len(axes), moved)])
+    rounds = int(np.ceil(np.log(radius / tolerance) / np.log(RADII)))
+    lo, hi, dest, origin = _search(model, y, dirs, radius, rounds, settings)
+    best = int(np.argmin(hi))
+    if not np.isfinite(hi[best]):
+        return _result(model, y, np.full(model.dim, np.nan), np.inf, radius, "", origin)
+    direction, size, low, to = dirs[best], hi[best], lo[best], dest[best]
+    for r, spread in enumerate(SPREADS):  # directions ever closer around the best one
+        near = _directions(jr.fold_in(key, r + 1), directions, moved, direction, spread)
+        lo2, hi2, dest2, _ = _search(model, y, near, size, rounds, settings)
+        k = int(np.argmin(hi2))
+        if hi2[k] < size:
+            direction, size, low, to = near[k], hi2[k], lo2[k], dest2[k]
+    return _result(model, y, direction * size, size, radius, to, origin, low)
+
+
+def _result(model, y, kick, size, radius, to, origin, low=np.nan) -> xr.Dataset:
+    return xr.Dataset(
+        {
+            "shock": ("state", kick, {"long_name": "the smallest fatal kick found"}),
+            "size": ((), float(size), {"long_name": "Euclidean norm of the kick"}),
+            "lower": ((), float(low), {"long_name": "largest harmless kick, same direction"}),
+            "destination": ((), to, {"long_name": "attractor the kick leads to"}),
+            "origin": ((), origin, {"long_name": "attractor of the unkicked state"}),
+        },
+        coords={"state": np.array(model.names, dtype=object)},
+        attrs={"radius": radius, "start": y.tolist(),
+               "method": "minimal_fatal_shock (Halekotte and Feudel 2020)"},
+    )  # fmt: skip

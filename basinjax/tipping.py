@@ -1,0 +1,72 @@
+"""Tipping probabilities between two parameter values (Kaszas, Feudel, Tel 2019,
+Sci. Rep. 9, 8654; Attractors.jl's `tipping_probabilities`).
+
+When a parameter jumps from p1 to p2, a state in the basin of attractor A at p1 ends
+on whichever attractor of p2 owns its basin there. The tipping probability P(A -> B)
+is the share of A's basin at p1 that lies in B's basin at p2:
+
+    P(A -> B) = |basin_A(p1) & basin_B(p2)| / |basin_A(p1)|,
+
+measured on the same initial conditions classified at both values: two
+`basin_stability` results with the same `seed`, `ranges` and `n` (or two grids).
+Each row sums to 1 over destinations. The state a trial starts from stands for the
+basin, not the attractor: for the probability that a state *on* A tips, start the
+trials on A (`classify` at p2 of states taken from A at p1).
+"""
+
+import numpy as np
+import xarray as xr
+
+from .basins import attractor_names
+from .results import probability_vars
+
+
+def _labels(res, which: str) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """(labels, names, initial conditions) of a result or a grid."""
+    if isinstance(res, xr.Dataset) and "label" in res:
+        names = [str(a) for a in res.attractor.values]
+        initial = [res[c].values for c in res.coords if res[c].dims == ("trial",) and c != "trial"]
+        return res.label.values, names, np.stack(initial, axis=1)
+    if isinstance(res, xr.DataArray) and "flag_meanings" in res.attrs:
+        axes = np.meshgrid(*[res[d].values for d in res.dims], indexing="ij")
+        return res.values.ravel(), attractor_names(res), np.stack([a.ravel() for a in axes], 1)
+    raise TypeError(
+        f"`{which}` must be a basin_stability result with its trials (keep_trials=True) "
+        f"or a basins_grid result; got {type(res).__name__}."
+    )
+
+
+def tipping_probabilities(before, after) -> xr.Dataset:
+    """P(A -> B): the share of A's basin before that lies in B's basin after.
+
+    **Arguments:**
+
+    - `before`, `after`: `basin_stability` results at the two parameter values from
+        the same initial conditions (same `seed`, `ranges`, `n`), or two `basins_grid`
+        results on the same grid.
+
+    **Returns:** a Dataset over (`from`, `to`), the attractors of `before` and of
+    `after`: `count` (trials in both basins), `probability` (count over the trials
+    in the `from` basin; NaN for an attractor no trial reached), with its `stderr`
+    and Wilson interval, and `trials` per `from`.
+    """
+    a, names_a, y_a = _labels(before, "before")
+    b, names_b, y_b = _labels(after, "after")
+    if y_a.shape != y_b.shape or not np.array_equal(y_a, y_b):
+        raise ValueError(
+            "`before` and `after` must start from the same initial conditions: run both "
+            "with the same `seed`, `ranges` and `n` (or the same grid)."
+        )
+    count = np.zeros((len(names_a), len(names_b)), np.int64)
+    np.add.at(count, (a, b), 1)
+    trials = count.sum(axis=1)
+    dims = ("from", "to")
+    return xr.Dataset(
+        {
+            "count": (dims, count, {"long_name": "trials in both basins"}),
+            **probability_vars(count, trials[:, None], dims),
+            "trials": ("from", trials, {"long_name": "trials in the basin before"}),
+        },
+        coords={"from": np.array(names_a, dtype=object), "to": np.array(names_b, dtype=object)},
+        attrs={"method": "tipping_probabilities (Kaszas, Feudel, Tel 2019)"},
+    )
