@@ -15,6 +15,7 @@ nav:
   - The method:
       - Attractors and their stability: attractors.md
       - Defaults and why: defaults.md
+  - Beyond basin stability: structure.md
   - Long runs, clusters, GPUs: long-runs.md
   - Performance: performance.md
   - Limitations: limitations.md

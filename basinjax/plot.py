@@ -33,7 +33,9 @@ def colours(names) -> dict:
     """A fixed colour per attractor name (stable across figures of one result)."""
     import matplotlib as mpl
 
-    cycle = mpl.colormaps["tab10"].colors
+    found = [n for n in names if n not in FAILURES]
+    # Ten colours tell ten attractors apart; beyond that twenty, not a repeat of ten.
+    cycle = mpl.colormaps["tab10" if len(found) <= 10 else "tab20"].colors
     out, i = {}, 0
     for name in names:
         if name == "unresolved":

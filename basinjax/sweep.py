@@ -67,7 +67,8 @@ def sweep(
 
     **Returns:** a Dataset over (`name`, `attractor`) with `count`, `probability`,
     `stderr`, `ci_low`, `ci_high`. Attractors are matched across values by name
-    (templates keep them apart), absent ones count 0.
+    (templates keep them apart), absent ones count 0; `continuation` matches them by
+    where they are in state space instead, and records births and deaths.
     """
     values = parameter_values(values)
     build = model_builder(model, name)

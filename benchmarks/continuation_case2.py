@@ -54,6 +54,23 @@ def main():
         "born": dict(zip(ds.attractor.values.tolist(), ds.born.values.tolist(), strict=True)),
         "died": dict(zip(ds.attractor.values.tolist(), ds.died.values.tolist(), strict=True)),
     }  # fmt: skip
+    # Each value's probabilities against a separate basin_stability run (another seed):
+    # z = difference / combined binomial standard error, per attractor present.
+    out["separate_runs"] = {}
+    for v in (VALUES[0], VALUES[5], VALUES[-1]):
+        single = bj.basin_stability(model.with_args(f=np.asarray(v)), PAPER_RANGES, N, seed=1)
+        z = {}
+        for a in ds.attractor.values:
+            local = str(ds.local_name.sel(f=v, attractor=a).values)
+            if not local or local not in single.attractor.values:
+                continue
+            p, q = (
+                float(ds.probability.sel(f=v, attractor=a)),
+                float(single.probability.sel(attractor=local)),
+            )
+            se = np.sqrt((p * (1 - p) + q * (1 - q)) / N)
+            z[a] = None if se == 0 else round((p - q) / se, 2)
+        out["separate_runs"][str(v)] = z
     (HERE / "continuation_case2.json").write_text(json.dumps(out, indent=1))
     ax = bj.plot.continuation(ds)
     ax.set_title(f"Duffing + pendulum, omega = 3, n = {N} a value", fontsize="medium")
