@@ -9,9 +9,10 @@ from one parameter value to the next, as Attractors.jl's `AttractorSeedContinueM
    started on the attractors found at the previous value, so an attractor whose basin
    shrinks below what `n` trials can hit is still found. Seeds are not counted.
 2. **Match.** Each attractor is summarised by its extent, the box [orbit_min,
-   orbit_max] in units of each coordinate's range. Attractors at consecutive values are
-   paired to minimise the summed Chebyshev distance between boxes (the Hungarian
-   method, `scipy.optimize.linear_sum_assignment`); a pair farther apart than
+   orbit_max] in units of each coordinate's range, and its sense of rotation (never
+   matched to the opposite sense). Attractors at consecutive values are paired to
+   minimise the summed Chebyshev distance between boxes (the Hungarian method,
+   `scipy.optimize.linear_sum_assignment`); a pair farther apart than
    `match_distance` is no pair. A matched attractor keeps its identity; an unmatched
    one at the new value is born there; an unmatched one at the old value dies.
    Identities are never reused: an attractor that vanishes and reappears is new.
@@ -38,6 +39,8 @@ from .stability import check_model, initial_conditions, resolve_settings
 from .sweep import model_builder, parameter_values
 
 FAILURES = (UNRESOLVED, DIVERGED)
+OPPOSED = 1e6
+"""Distance between attractors that rotate in opposite senses: beyond any match."""
 
 
 def _run(model, s, initial, n: int, seeds: np.ndarray, progress: bool, label: str):
@@ -58,11 +61,20 @@ def _run(model, s, initial, n: int, seeds: np.ndarray, progress: bool, label: st
 
 
 def _extent(res: xr.Dataset, scale: np.ndarray) -> tuple[list[str], np.ndarray]:
-    """The attractors found (not the failure labels) and their boxes in range units."""
+    """The attractors found (not the failure labels), each as its box in range units
+    and its sense of rotation per angle (+-1, 0: none) times `OPPOSED`: a rotating
+    angle's box is 0, and mirror-image rotations may differ only in their sense."""
     names = [a for a in res.attractor.values if a not in FAILURES]
-    lo = res.orbit_min.sel(attractor=names).values / scale
-    hi = res.orbit_max.sel(attractor=names).values / scale
-    return names, np.concatenate([lo, hi], axis=1)
+    at = res.sel(attractor=names)
+    turns = [
+        np.sign(np.nan_to_num(at[v].values)) for v in res.data_vars if v.startswith("winding_")
+    ]
+    columns = [
+        at.orbit_min.values / scale,
+        at.orbit_max.values / scale,
+        *[OPPOSED * t[:, None] for t in turns],
+    ]
+    return names, np.concatenate(columns, axis=1)
 
 
 def match(before: np.ndarray, after: np.ndarray, limit: float) -> dict[int, tuple[int, float]]:
@@ -152,7 +164,7 @@ def continuation(
 
 def _identities(steps, scale, limit):
     """Per value: {local name: (identity, distance to its match)}; identities in order."""
-    order, used, chains, last = [], set(), [], ([], np.zeros((0, 2 * len(scale))), [])
+    order, used, chains, last = [], set(), [], ([], np.zeros((0, 0)), [])
     for res in steps:
         names, boxes = _extent(res, scale)
         pairs = match(last[1], boxes, limit)

@@ -181,3 +181,15 @@ def test_continuation_and_shock_errors_name_the_argument():
         bj.minimal_fatal_shock(model, [0.0, 1.0], 1.0)
     with pytest.raises(ValueError, match="`perturb`"):
         bj.minimal_fatal_shock(model, [1.0], 1.0, perturb="v")
+
+
+def test_opposite_rotations_are_never_matched_and_far_attractors_are_not_either():
+    box = np.array([[0.1, 0.2, 0.3, 0.4]])
+    plus = np.concatenate([box, [[cont.OPPOSED]]], axis=1)
+    minus = np.concatenate([box, [[-cont.OPPOSED]]], axis=1)
+    assert cont.match(plus, minus, limit=10.0) == {}
+    assert cont.match(plus, plus, limit=0.25) == {0: (0, 0.0)}
+    moved = plus + np.array([[0.3, 0, 0, 0, 0]])
+    assert cont.match(plus, moved, limit=0.25) == {}  # 0.3 of a range away: no match
+    both = np.concatenate([plus, minus])  # swapped order: each finds its own
+    assert cont.match(both, both[::-1], limit=0.25) == {0: (1, 0.0), 1: (0, 0.0)}
