@@ -226,10 +226,9 @@ def refine_orbit(
     if model.period is not None:
         if not isinstance(period, int) or period < 1:
             raise ValueError(f"`period` must be a positive int (forcing periods); got {period!r}.")
-        # The period as an array: one compilation serves every period (jacfwd goes
-        # through the while loop that a traced trip count makes).
-        periods = jnp.asarray(period, jnp.int32)
-        fun = lambda y: _forced_residual(model, s, y, periods)  # noqa: E731
+        # The period stays static: one compilation per period. A traced one (a while
+        # loop under jacfwd) compiles once for all, but made the bell notebook 11% slower.
+        fun = lambda y: _forced_residual(model, s, y, period)  # noqa: E731
         y, res, J = _newton(fun, guess)
         mult = np.linalg.eigvals(J + np.eye(model.dim))  # dPhi_P/dy
         return Orbit(
