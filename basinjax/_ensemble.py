@@ -201,7 +201,10 @@ def _queues(done: _Done, size: int):
 
 
 def _padded(idx: np.ndarray, Q: int, initial, dtype):
-    full = np.zeros(Q, np.int64)
+    """A queue as the engine takes it: indices, initial conditions, valid count. The
+    arrays are padded to a power of two, so runs with different n share compilations
+    (queues of up to Q trials: the split of the work is unchanged)."""
+    full = np.zeros(_pow2_at_least(Q), np.int64)
     full[: len(idx)] = idx
     return full.astype(np.int32), initial(full).astype(dtype), np.int32(len(idx))
 

@@ -48,8 +48,10 @@ class Layout(eqx.Module):
         """Wrap the angle components (last axis = state) to [-pi, pi)."""
         if not self.angles:
             return x
-        is_angle = jnp.zeros((self.dim,), bool).at[jnp.array(self.angles)].set(True)
-        return jnp.where(is_angle, jnp.mod(x + jnp.pi, 2 * jnp.pi) - jnp.pi, x)
+        # Host arrays stay on the host: an eager jnp op compiles once per shape.
+        xp = np if isinstance(x, np.ndarray) else jnp
+        is_angle = np.isin(np.arange(self.dim), self.angles)
+        return xp.where(is_angle, xp.mod(x + np.pi, 2 * np.pi) - np.pi, x)
 
     @property
     def n_record(self) -> int:

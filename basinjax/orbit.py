@@ -81,7 +81,9 @@ def characterise(model: ODEModel, s: Settings, states: np.ndarray) -> list[dict]
     k = len(states)
     if k == 0:
         return []
-    lanes = 1 << (k - 1).bit_length()  # a few shapes only: few compilations
+    # At least 8 lanes (one AVX-512 register of float64s each): runs with 1 to 8
+    # attractors, as in a sweep, share one compilation.
+    lanes = max(8, 1 << (k - 1).bit_length())
     padded = np.concatenate([states, np.repeat(states[:1], lanes - k, axis=0)])
     steps = ORBIT_BLOCKS * integrate.block_steps(model, s)[1]
     ys, hits, sv = jax.device_get(_trace(model, s, jnp.asarray(padded), steps))

@@ -36,7 +36,6 @@ MAX_ATTEMPTS = 10_000
 ~1e-3 would make a run mostly rejection work anyway)."""
 
 
-@eqx.filter_jit
 def draw_admissible(model, seed, index, low, high):
     """Initial conditions that satisfy the model's constraint, by rejection.
 
@@ -44,7 +43,13 @@ def draw_admissible(model, seed, index, low, high):
     `fold_in(fold_in(key(seed), i), a)`. Returns (states, attempts per trial);
     attempts == MAX_ATTEMPTS marks a trial for which nothing admissible was found.
     """
-    base = jr.key(jnp.asarray(seed, jnp.uint32))
+    # The seed as an array: `filter_jit` would compile once per Python int.
+    return _draw_admissible(model, jnp.asarray(seed, jnp.uint32), index, low, high)
+
+
+@eqx.filter_jit
+def _draw_admissible(model, seed, index, low, high):
+    base = jr.key(seed)
 
     def one(i):
         y0 = _draw_one(base, i, low, high)

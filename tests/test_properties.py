@@ -23,8 +23,12 @@ FAST = {
 PROFILE = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
-def _decay():
-    return bj.ODEModel(lambda t, y, a: -y, ("q",), name="decay")
+def _minus(t, y, a):
+    return -y
+
+
+def _decay():  # one function for every example: they share compilations
+    return bj.ODEModel(_minus, ("q",), name="decay")
 
 
 @PROFILE
@@ -109,10 +113,15 @@ def test_bad_vector_fields_raise_before_tracing(vf, error, match):
         bj.basin_stability(bj.ODEModel(vf, ("q",)), {"q": (-1, 1)}, 5, progress=False)
 
 
+def _above_c(y, a):
+    return y[0] > a["c"]
+
+
 @PROFILE
 @given(c=st.floats(-0.9, 0.9), n=st.integers(1, 30), seed=st.integers(0, 1000))
 def test_constraints_are_honoured_and_reported(c, n, seed):
-    model = bj.ODEModel(lambda t, y, a: -y, ("q",), constraint=lambda y, a: y[0] > c)
+    # c is a parameter, not a closure: every example shares one compilation.
+    model = bj.ODEModel(_minus, ("q",), args={"c": np.asarray(c)}, constraint=_above_c)
     res = bj.basin_stability(model, {"q": (-1, 1)}, n, seed=seed, progress=False, **FAST)
     assert np.all(res.q.values > c) and int(res["count"].sum()) == n
     # The admissible share of [-1, 1] is (1 - c) / 2; 16,384 draws estimate it.
