@@ -18,8 +18,10 @@ from one parameter value to the next, as Attractors.jl's `AttractorSeedContinueM
    Identities are never reused: an attractor that vanishes and reappears is new.
 
 Every value runs the same number of trials through the same engine and only `args`
-change, so the whole continuation compiles the engine once. Values run one after the
-other: seeding needs the previous value's attractors.
+change, so the whole continuation compiles the engine once. (The analyses of the
+attractors compile once per model too, except the Floquet map, once per period it
+meets, and the Lyapunov scan, at the first irregular attractor.) Values run one
+after the other: seeding needs the previous value's attractors.
 """
 
 import json
