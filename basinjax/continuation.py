@@ -33,11 +33,11 @@ from scipy.optimize import linear_sum_assignment
 
 from . import _ensemble, defaults, results
 from ._float64 import float64
-from ._validate import check_positive_int, check_ranges, check_seed
+from ._validate import check_memory, check_positive_int, check_ranges, check_seed, is_real
 from .attractors import DIVERGED, UNRESOLVED
 from .integrate import as_dtype
 from .model import ODEModel
-from .stability import check_model, initial_conditions, resolve_settings
+from .stability import admissible_volume, check_model, initial_conditions, resolve_settings
 from .sweep import model_builder, parameter_values
 
 FAILURES = (UNRESOLVED, DIVERGED)
@@ -46,7 +46,8 @@ OPPOSED = 1e6
 
 
 def _run(model, s, initial, n: int, seeds: np.ndarray, progress: bool, label: str):
-    """One value: n counted trials and the seed trials; (result Dataset, seed labels)."""
+    """One value: n counted trials and the seed trials; the result of the n, without
+    its per-trial data (V values of it would grow with n times V)."""
 
     def with_seeds(index):
         y = np.array(initial(index))  # a copy: jax's arrays are read-only
@@ -59,7 +60,7 @@ def _run(model, s, initial, n: int, seeds: np.ndarray, progress: bool, label: st
         np.bincount(out.label[:n], minlength=len(out.names)), out.names, out.descs,
         out.representative, out.label[:n], out.status[:n], out.blocks[:n], out.initial[:n],
     )  # fmt: skip
-    return results.build(model, s, counted, {}), out.label[n:]
+    return results.build(model, s, counted, {}).drop_dims("trial")
 
 
 def _extent(res: xr.Dataset, scale: np.ndarray) -> tuple[list[str], np.ndarray]:
@@ -141,26 +142,29 @@ def continuation(
     n = check_positive_int(n, "n")
     seeds = check_positive_int(seeds, "seeds")
     seed = check_seed(seed)
-    if not (isinstance(match_distance, int | float) and match_distance > 0):
+    if not (is_real(match_distance) and match_distance > 0):
         raise ValueError(f"`match_distance` must be a positive number; got {match_distance!r}.")
+    check_memory(n + seeds, _ensemble.per_trial_bytes(first, True), True)
     s = resolve_settings(first, settings)
     dtype = as_dtype(s.dtype)
     low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)
+    if first.constrained:  # a constraint nothing meets: said before the first run
+        admissible_volume(first, seed, low_j, high_j)
     scale = np.where(high > low, high - low, 1.0)
 
-    steps, prev, start = [], None, None
+    steps, start = [], None
     for k, v in enumerate(values):
         m = build(v)
-        m.check_vector_field(dtype)
+        s_v = resolve_settings(m, settings)
+        m.check_vector_field(as_dtype(s_v.dtype))
         initial = initial_conditions(m, seed, low_j, high_j)
-        if prev is None:  # nothing to seed from: more random trials, never counted
+        if not steps:  # nothing to seed from: more random trials, never counted
             start = initial(np.arange(n, n + seeds))
             seeded = start
         else:
-            seeded = _seed_states(prev, seeds, start)
-        res, _ = _run(m, s, initial, n, seeded, progress, f"{name}={v:g} ({k + 1}/{len(values)})")
-        steps.append(res)
-        prev = res
+            seeded = _seed_states(steps[-1], seeds, start)
+        label = f"{name}={v:g} ({k + 1}/{len(values)})"
+        steps.append(_run(m, s_v, initial, n, seeded, progress, label))
     return _assemble(steps, name, values, scale, match_distance, first, s, n, seed, seeds)
 
 

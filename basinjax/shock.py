@@ -22,7 +22,7 @@ import xarray as xr
 
 from . import defaults
 from ._float64 import float64
-from ._validate import check_positive_int, check_seed
+from ._validate import check_positive_int, check_seed, is_real
 from .attractors import UNRESOLVED
 from .basins import classify
 from .model import ODEModel
@@ -108,9 +108,9 @@ def minimal_fatal_shock(
     y = np.asarray(state, float).reshape(-1)
     if y.shape != (model.dim,) or not np.isfinite(y).all():
         raise ValueError(f"`state` must be {model.dim} finite numbers ordered as {model.names}.")
-    if not (isinstance(radius, int | float) and np.isfinite(radius) and radius > 0):
+    if not (is_real(radius) and np.isfinite(radius) and radius > 0):
         raise ValueError(f"`radius` must be a positive number; got {radius!r}.")
-    if not (isinstance(tolerance, int | float) and 0 < tolerance < radius):
+    if not (is_real(tolerance) and 0 < tolerance < radius):
         raise ValueError(f"`tolerance` must be in (0, radius); got {tolerance!r}.")
     directions = check_positive_int(directions, "directions", minimum=2)
     key = jr.key(check_seed(seed))

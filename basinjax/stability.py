@@ -37,7 +37,7 @@ def initial_conditions(model: ODEModel, seed: int, low, high):
     return initial
 
 
-def _admissible_volume(model, seed, low, high) -> dict:
+def admissible_volume(model, seed, low, high) -> dict:
     """Check the constraint can be met and estimate the admissible share of the box."""
     for size in (256, 16_384):  # a quick probe first, then a fixed sample (se ~1.5%)
         index = np.arange(size)
@@ -140,7 +140,7 @@ def basin_stability(
 
     admissible = {}
     if model.constrained:
-        admissible = _admissible_volume(model, seed, low_j, high_j)
+        admissible = admissible_volume(model, seed, low_j, high_j)
     initial = initial_conditions(model, seed, low_j, high_j)
 
     attrs = {

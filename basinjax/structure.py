@@ -62,6 +62,8 @@ def _labels(grid) -> tuple[np.ndarray, list[str] | None]:
     values = values.astype(np.int64)
     if names is not None and UNRESOLVED in names:
         values = np.where(values == names.index(UNRESOLVED), -1, values)
+    if (values < 0).all():
+        raise ValueError("`grid` has no point on an attractor (all unresolved or negative).")
     return values, names
 
 
@@ -86,6 +88,8 @@ def _boxes(labels: np.ndarray, box: int) -> np.ndarray:
 def _entropy(cells: np.ndarray) -> np.ndarray:
     """Gibbs entropy (nats) of each row's labels; cells labelled -1 are left out."""
     codes = np.unique(cells[cells >= 0])
+    if not len(codes):
+        return np.full(len(cells), np.nan)
     counts = np.stack([(cells == c).sum(axis=1) for c in codes], axis=1).astype(float)
     total = counts.sum(axis=1, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -137,6 +137,8 @@ def test_errors_name_the_argument():
         bj.basin_entropy(np.zeros((4, 4)))
     with pytest.raises(ValueError, match="`box`"):
         bj.basin_entropy(np.zeros((4, 4), int), box=9)
+    with pytest.raises(ValueError, match="no point on an attractor"):
+        bj.basin_entropy(-np.ones((10, 10), int))
     with pytest.raises(ValueError, match="3 or more"):
         bj.wada_test(np.indices((30, 30))[0] % 2)
     with pytest.raises(ValueError, match="`epsilons`"):
