@@ -323,8 +323,14 @@ def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, b
     outbox = [queue_mod.Queue() for _ in range(W)]
     stop = threading.Event()
 
+    # The other workers start once worker 0's first call is back: on a first run that
+    # call compiles the engine, which two threads would otherwise both do at once.
+    compiled = threading.Event()
+
     def worker(w):
         try:
+            if w:
+                compiled.wait()
             while (item := inbox[w].get()) is not None:
                 idx, flush = item
                 q = _padded(idx, Q, initial, dtype)
@@ -333,9 +339,12 @@ def _run_local(model, s_run, initial, queues, Q, dtype, devices, y0_all, take, b
                 for pool, out in _calls(model, s_run, pools[w], q, flush, devices[w], stop):
                     pools[w] = pool
                     outbox[w].put(out)
+                    compiled.set()
                 outbox[w].put(_END)
         except BaseException as e:  # handed to the main thread, raised there
             outbox[w].put(e)
+        finally:
+            compiled.set()  # worker 0 stopping (done, failed) never blocks the others
 
     interrupted = threading.Event()
 
