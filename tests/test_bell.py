@@ -113,17 +113,17 @@ def test_diffrax_event_path_agrees_with_the_fast_path(velocity_run):
 
     # The reference path (diffeqsolve + diffrax.Event + Newton, restarted after each
     # impact) against the fast path (RK4 + Hermite root): the same regime for each
-    # trial (measured 64 of 64; the bell's basins are compact, so a trial near a
-    # boundary is rare, and 2 of 64 disagreeing are allowed for another platform's
-    # rounding).
+    # trial (measured 64 of 64, and 32 of the 32 run here to keep CI short; the bell's
+    # basins are compact, so a trial near a boundary is rare, and 1 of 32 disagreeing
+    # is allowed for another platform's rounding).
     model = bj.models.church_bell(restitution="velocity")
     ref = bj.basin_stability(
-        model, bell.PAPER_RANGES, 64, seed=5, progress=False, solver=diffrax.Tsit5()
+        model, bell.PAPER_RANGES, 32, seed=5, progress=False, solver=diffrax.Tsit5()
     )
-    np.testing.assert_array_equal(ref.phi1.values, velocity_run.phi1.values[:64])
+    np.testing.assert_array_equal(ref.phi1.values, velocity_run.phi1.values[:32])
     got = ref.attractor.values[ref.label.values]
-    want = velocity_run.attractor.values[velocity_run.label.values[:64]]
-    assert np.sum(got == want) >= 62
+    want = velocity_run.attractor.values[velocity_run.label.values[:32]]
+    assert np.sum(got == want) >= 31
     np.testing.assert_array_equal(ref.events.sel(attractor="8").values, [1, 1])
 
 
@@ -192,13 +192,13 @@ def test_mirrored_initial_conditions_reach_the_mirrored_regime(velocity_run):
 
 def test_halving_the_step_changes_no_label(velocity_run):
     # dt = 0.01 is the bell's default; at 0.005 every trial reaches the same regime
-    # (measured: 384 of 384). At 0.02, 99.6% keep their regime (n = 1000, seed 3; see
-    # `models/bell.py` for why the default stays 0.01).
+    # (measured: 384 of 384; 64 here). At 0.02, 99.6% keep their regime (n = 1000,
+    # seed 3; see `models/bell.py` for why the default stays 0.01).
     model = bj.models.church_bell(restitution="velocity")
-    fine = bj.basin_stability(model, bell.PAPER_RANGES, 128, seed=5, progress=False, dt=0.005)
-    np.testing.assert_array_equal(fine.phi1.values, velocity_run.phi1.values[:128])
+    fine = bj.basin_stability(model, bell.PAPER_RANGES, 64, seed=5, progress=False, dt=0.005)
+    np.testing.assert_array_equal(fine.phi1.values, velocity_run.phi1.values[:64])
     assert list(fine.attractor.values[fine.label.values]) == list(
-        velocity_run.attractor.values[velocity_run.label.values[:128]]
+        velocity_run.attractor.values[velocity_run.label.values[:64]]
     )
 
 

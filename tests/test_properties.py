@@ -58,6 +58,10 @@ def test_every_trial_gets_one_label_and_the_right_one(n, seed, low, width, chunk
     assert float(res.probability.sel(attractor="FP")) == 1.0
 
 
+def _nan_above(t, y, a):  # the threshold a parameter: examples share compilations
+    return jnp.where(y > a["threshold"], jnp.nan, -y)
+
+
 @PROFILE
 @given(
     n=st.integers(1, 40),
@@ -65,7 +69,7 @@ def test_every_trial_gets_one_label_and_the_right_one(n, seed, low, width, chunk
     seed=st.integers(0, 1000),
 )
 def test_nan_region_is_diverged_exactly(n, threshold, seed):
-    model = bj.ODEModel(lambda t, y, a: jnp.where(y > threshold, jnp.nan, -y), ("q",))
+    model = bj.ODEModel(_nan_above, ("q",), args={"threshold": np.asarray(threshold)})
     res = bj.basin_stability(model, {"q": (-1, 1)}, n, seed=seed, progress=False, **FAST)
     names = list(res.attractor.values)
     diverged = res.label.values == names.index("diverged")
