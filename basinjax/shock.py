@@ -23,7 +23,7 @@ import xarray as xr
 from . import defaults
 from ._float64 import float64
 from ._validate import check_positive_int, check_seed, is_real
-from .attractors import UNRESOLVED
+from .attractors import DIVERGED, UNRESOLVED
 from .basins import classify
 from .model import ODEModel
 from .stability import check_model
@@ -121,9 +121,15 @@ def minimal_fatal_shock(
             raise ValueError(f"`perturb` must name coordinates of {model.names}; got {perturb}.")
         moved = np.isin(np.array(model.names), perturb)
     axes = np.concatenate([np.eye(model.dim)[moved], -np.eye(model.dim)[moved]])
-    dirs = np.concatenate([axes, _directions(jr.fold_in(key, 0), directions - len(axes), moved)])
+    random = _directions(jr.fold_in(key, 0), max(directions - len(axes), 1), moved)
+    dirs = np.concatenate([axes, random])  # the axes, both ways, always
     rounds = int(np.ceil(np.log(radius / tolerance) / np.log(RADII)))
     lo, hi, dest, origin = _search(model, y, dirs, radius, rounds, settings)
+    if origin in (UNRESOLVED, DIVERGED):
+        raise ValueError(
+            f"`state` is not on an attractor: a trial from it ends {origin}. Pass a state "
+            "a run settled on, e.g. `res.representative.sel(attractor=...)`."
+        )
     best = int(np.argmin(hi))
     if not np.isfinite(hi[best]):
         return _result(model, y, np.full(model.dim, np.nan), np.inf, radius, "", origin)

@@ -181,6 +181,9 @@ def test_continuation_and_shock_errors_name_the_argument():
         bj.minimal_fatal_shock(model, [0.0, 1.0], 1.0)
     with pytest.raises(ValueError, match="`perturb`"):
         bj.minimal_fatal_shock(model, [1.0], 1.0, perturb="v")
+    blows_up = bj.ODEModel(lambda t, y, a: y**2, ("x",), name="blow-up")
+    with pytest.raises(ValueError, match="not on an attractor"):
+        bj.minimal_fatal_shock(blows_up, [1.0], 0.5, directions=2, tolerance=0.1)
 
 
 def test_opposite_rotations_are_never_matched_and_far_attractors_are_not_either():
