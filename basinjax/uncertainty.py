@@ -23,7 +23,7 @@ import xarray as xr
 
 from . import defaults
 from ._float64 import float64
-from ._validate import check_positive_int, check_ranges, check_seed
+from ._validate import check_positive_int, check_ranges, check_seed, warn_user
 from .attractors import UNRESOLVED
 from .model import ODEModel
 from .structure import _exponent_dataset, fit_power_law
@@ -126,13 +126,16 @@ def uncertainty_exponent(
     uncertain = ((a != b) & ok).sum(axis=1)
     f = uncertain / np.maximum(used, 1)
     fit = uncertain >= MIN_UNCERTAIN
-    if fit.sum() < 3:
-        raise ValueError(
-            f"only {int(fit.sum())} size(s) gave {MIN_UNCERTAIN}+ uncertain pairs "
-            f"({uncertain.tolist()} of {used.tolist()}): use larger `epsilons` or more `pairs`."
+    alpha, se = np.nan, np.nan
+    if fit.sum() >= 3:
+        weights = used[fit] * f[fit] / np.maximum(1 - f[fit], 1 / used[fit])
+        alpha, se = fit_power_law(eps[fit], f[fit], weights)
+    else:  # the shares measured are kept: the user sees them and no work is lost
+        warn_user(
+            f"alpha is NaN: only {int(fit.sum())} size(s) gave {MIN_UNCERTAIN}+ uncertain "
+            f"pairs ({uncertain.tolist()} of {used.tolist()}); use larger `epsilons` or "
+            "more `pairs`."
         )
-    weights = used[fit] * f[fit] / np.maximum(1 - f[fit], 1 / used[fit])
-    alpha, se = fit_power_law(eps[fit], f[fit], weights)
     extra = {"pairs": ("epsilon", used, {"long_name": "pairs with both ends on an attractor"})}
     ds = _exponent_dataset(
         "epsilon", eps, f, alpha, se, int((high > low).sum()), "random pairs", extra

@@ -145,3 +145,6 @@ def test_errors_name_the_argument():
         bj.uncertainty_exponent(newton_cubic, NEWTON_RANGES, 100, epsilons=(0.1, 0.2))
     with pytest.raises(ValueError, match="`ranges`"):
         bj.uncertainty_exponent(newton_cubic, {"re": 0.0, "im": 0.0}, 100)
+    with pytest.warns(RuntimeWarning, match="alpha is NaN"):  # one basin: nothing to fit
+        flat = bj.uncertainty_exponent(lambda p: np.zeros(len(p), int), NEWTON_RANGES, 50)
+    assert np.isnan(float(flat.alpha)) and (flat.uncertain == 0).all()
