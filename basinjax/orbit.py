@@ -81,7 +81,7 @@ def characterise(model: ODEModel, s: Settings, states: np.ndarray) -> list[dict]
     k = len(states)
     if k == 0:
         return []
-    # At least 8 lanes (one AVX-512 register of float64s each): runs with 1 to 8
+    # At least 8 lanes (8 float64s fill one AVX-512 register): runs with 1 to 8
     # attractors, as in a sweep, share one compilation.
     lanes = max(8, 1 << (k - 1).bit_length())
     padded = np.concatenate([states, np.repeat(states[:1], lanes - k, axis=0)])
