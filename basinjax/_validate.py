@@ -22,6 +22,20 @@ def check_positive_int(value, name: str, *, minimum: int = 1) -> int:
     return int(value)
 
 
+def coordinate_mask(chosen, names, allowed=None, name: str = "perturb") -> np.ndarray:
+    """A bool mask over `names` from one name or a list of them (None: `allowed`, or
+    all); each must be in `names` and, where `allowed` (a mask) is given, allowed."""
+    allowed = np.ones(len(names), bool) if allowed is None else np.asarray(allowed)
+    if chosen is None:
+        return allowed
+    chosen = [chosen] if isinstance(chosen, str) else list(chosen)
+    bad = [c for c in chosen if c not in names or not allowed[list(names).index(c)]]
+    if bad or not chosen:
+        what = "coordinates" if allowed.all() else "varied coordinates"
+        raise ValueError(f"`{name}` must name {what} of {tuple(names)}; got {chosen}.")
+    return np.isin(np.array(names), chosen)
+
+
 def check_positive_float(value, name: str, *, allow_zero: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"`{name}` must be a real number; got {value!r}.")

@@ -29,7 +29,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import xarray as xr
-from scipy.optimize import linear_sum_assignment
 
 from . import _ensemble, defaults, results
 from ._float64 import float64
@@ -82,6 +81,8 @@ def _extent(res: xr.Dataset, scale: np.ndarray) -> tuple[list[str], np.ndarray]:
 
 def match(before: np.ndarray, after: np.ndarray, limit: float) -> dict[int, tuple[int, float]]:
     """Optimal pairing of attractor boxes: {index after: (index before, distance)}."""
+    from scipy.optimize import linear_sum_assignment  # here: 0.4 s off `import basinjax`
+
     if not len(before) or not len(after):
         return {}
     dist = np.nanmax(np.abs(before[:, None, :] - after[None, :, :]), axis=2)

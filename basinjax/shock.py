@@ -22,9 +22,9 @@ import xarray as xr
 
 from . import defaults
 from ._float64 import float64
-from ._validate import check_positive_int, check_seed, is_real
+from ._validate import check_positive_int, check_seed, coordinate_mask, is_real
 from .attractors import DIVERGED, UNRESOLVED
-from .basins import classify
+from .basins import attractor_names, classify
 from .model import ODEModel
 from .stability import check_model
 
@@ -48,7 +48,7 @@ def _search(model, state, dirs, top: float, rounds: int, settings):
         radii = lo[:, None] + (hi - lo)[:, None] * np.arange(1, RADII + 1) / RADII
         kicked = (state + radii[..., None] * dirs[:, None, :]).reshape(-1, len(state))
         da = classify(model, np.concatenate([state[None], kicked]), progress=False, **settings)
-        labels = np.array(da.attrs["flag_meanings"].split(), dtype=object)[da.values]
+        labels = np.array(attractor_names(da), dtype=object)[da.values]
         origin, labels = labels[0], labels[1:].reshape(radii.shape)
         fatal = (labels != origin) & (labels != UNRESOLVED)
         first = np.argmax(fatal, axis=1)
@@ -114,12 +114,7 @@ def minimal_fatal_shock(
         raise ValueError(f"`tolerance` must be in (0, radius); got {tolerance!r}.")
     directions = check_positive_int(directions, "directions", minimum=2)
     key = jr.key(check_seed(seed))
-    moved = np.ones(model.dim, bool)
-    if perturb is not None:
-        perturb = [perturb] if isinstance(perturb, str) else list(perturb)
-        if not perturb or any(p not in model.names for p in perturb):
-            raise ValueError(f"`perturb` must name coordinates of {model.names}; got {perturb}.")
-        moved = np.isin(np.array(model.names), perturb)
+    moved = coordinate_mask(perturb, model.names)
     axes = np.concatenate([np.eye(model.dim)[moved], -np.eye(model.dim)[moved]])
     random = _directions(jr.fold_in(key, 0), max(directions - len(axes), 1), moved)
     dirs = np.concatenate([axes, random])  # the axes, both ways, always

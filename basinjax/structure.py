@@ -22,7 +22,6 @@ Labels named `unresolved` on a `basins_grid` result are left out of every measur
 
 import numpy as np
 import xarray as xr
-from scipy import ndimage
 
 from . import defaults
 from .attractors import UNRESOLVED
@@ -47,8 +46,9 @@ def fit_power_law(x, y, weights=None) -> tuple[float, float]:
     return slope, float(np.sqrt(np.sum(resid**2) / dof / sxx))
 
 
-def _labels(grid) -> tuple[np.ndarray, list[str] | None]:
-    """Int labels with -1 where there is no basin, and the names if the grid has them."""
+def _labels(grid, check: bool = True) -> tuple[np.ndarray, list[str] | None]:
+    """Int labels with -1 where there is no basin, and the names if the grid has them;
+    `check`: refuse a grid with no basin at all."""
     if isinstance(grid, xr.DataArray):
         values = np.asarray(grid.values)
         names = grid.attrs.get("flag_meanings", "").split() or None
@@ -62,7 +62,7 @@ def _labels(grid) -> tuple[np.ndarray, list[str] | None]:
     values = values.astype(np.int64)
     if names is not None and UNRESOLVED in names:
         values = np.where(values == names.index(UNRESOLVED), -1, values)
-    if (values < 0).all():
+    if check and (values < 0).all():
         raise ValueError("`grid` has no point on an attractor (all unresolved or negative).")
     return values, names
 
@@ -269,6 +269,8 @@ def wada_test(grid, max_radius: int = defaults.WADA_MAX_RADIUS) -> xr.Dataset:
     **Returns:** a Dataset over `radius` with `mismatch`, and `wada` (bool) and
     `basins` (how many were tested). Needs three basins or more.
     """
+    from scipy import ndimage  # here, not at `import basinjax`
+
     labels, names = _labels(grid)
     max_radius = _check_size(max_radius, "max_radius", (min(labels.shape) - 1) // 2)
     codes = np.unique(labels[labels >= 0])

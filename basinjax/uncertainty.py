@@ -23,10 +23,9 @@ import xarray as xr
 
 from . import defaults
 from ._float64 import float64
-from ._validate import check_positive_int, check_ranges, check_seed, warn_user
-from .attractors import UNRESOLVED
+from ._validate import check_positive_int, check_ranges, check_seed, coordinate_mask, warn_user
 from .model import ODEModel
-from .structure import _exponent_dataset, fit_power_law
+from .structure import _exponent_dataset, _labels, fit_power_law
 
 MIN_UNCERTAIN = 5
 """Sizes with fewer uncertain pairs are left out of the fit (log f is then too noisy
@@ -40,9 +39,7 @@ def _labeller(system, names, progress, settings) -> Callable[[np.ndarray], np.nd
 
         def label(points):
             da = classify(system, points, progress=progress, **settings)
-            codes = np.asarray(da.values, np.int64)
-            meanings = da.attrs["flag_meanings"].split()
-            return np.where(codes == meanings.index(UNRESOLVED), -1, codes)
+            return _labels(da, check=False)[0]  # all unresolved: a NaN fit, not an error
 
         return label
     if callable(system):
@@ -108,13 +105,7 @@ def uncertainty_exponent(
     eps = np.asarray(epsilons, float)
     if eps.ndim != 1 or len(np.unique(eps)) < 3 or not ((eps > 0) & (eps < 1)).all():
         raise ValueError(f"`epsilons` must hold at least 3 distinct sizes in (0, 1); got {eps}.")
-    varied = high > low
-    if perturb is not None:
-        perturb = [perturb] if isinstance(perturb, str) else list(perturb)
-        bad = [p for p in perturb if p not in names or not varied[names.index(p)]]
-        if bad or not perturb:
-            raise ValueError(f"`perturb` must name varied coordinates of {names}; got {perturb}.")
-        varied = np.isin(np.array(names), perturb)
+    varied = coordinate_mask(perturb, names, allowed=high > low)
     label = _labeller(system, names, progress, settings)
     start, partner = _pairs(seed, len(eps), pairs, low, high, eps, varied)
     d = start.shape[-1]
