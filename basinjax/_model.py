@@ -6,6 +6,7 @@ coordinates that live on the circle. A model may carry `templates`, which name t
 attractors it is known to have.
 """
 
+import copy
 from collections.abc import Callable, Mapping
 from typing import Any
 
@@ -76,6 +77,12 @@ class ODEModel(eqx.Module):
         non-positive (e.g. a velocity: one return per swing). With it, each attractor
         is described by its period (returns per period, and time) and its events per
         period (see docs/attractors.md).
+    - `symmetry`: continuous shift symmetries of the field, quotiented out before
+        trials are grouped (see `basinjax._identify.symmetry` and docs/attractors.md):
+        `"auto"` (default) finds them (smooth models only), `None` declares none, or
+        groups of coordinate names that shift together, e.g.
+        `[("theta0", "theta1", "theta2")]` (checked on the field: a group that is not
+        a symmetry is refused).
     """
 
     vector_field: Callable = eqx.field(static=True)
@@ -92,6 +99,8 @@ class ODEModel(eqx.Module):
     constraint: Callable | None = eqx.field(static=True, default=None)
     section: Callable | None = eqx.field(static=True, default=None)
     n_events: int = eqx.field(static=True, default=0)  # event surfaces; 0 if smooth
+    symmetry: object = eqx.field(static=True, default="auto")  # as given
+    shifts: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)  # None: auto
 
     def __init__(
         self,
@@ -109,6 +118,7 @@ class ODEModel(eqx.Module):
         reset: Callable | None = None,
         constraint: Callable | None = None,
         section: Callable | None = None,
+        symmetry="auto",
     ):
         names, angles, period = check_model_fields(vector_field, names, period, angles)
         for t in templates:
@@ -139,6 +149,7 @@ class ODEModel(eqx.Module):
         self.constraint = constraint
         self.section = section
         self.n_events = 0 if events is None else _count_surfaces(events, len(names), args)
+        self.symmetry, self.shifts = _symmetry_spec(symmetry, names, angles)
 
     @property
     def dim(self) -> int:
@@ -199,7 +210,16 @@ class ODEModel(eqx.Module):
                 value = np.asarray(value, old.dtype)
             new[key] = value
         check_args(new, self.name)
-        return eqx.tree_at(lambda m: m.args, self, new)
+        out = eqx.tree_at(lambda m: m.args, self, new)
+        if self.symmetry == "auto":  # found again for the new parameters, when needed
+            object.__setattr__(out, "shifts", None)
+        return out
+
+    def with_shifts(self, shifts) -> "ODEModel":
+        """A copy with its shift symmetries resolved (`_identify.symmetry.resolve`)."""
+        out = copy.copy(self)
+        object.__setattr__(out, "shifts", tuple(tuple(int(i) for i in g) for g in shifts))
+        return out
 
     def check_vector_field(self, dtype) -> None:
         """Trace `vector_field` once abstractly and check its output shape and dtype."""
@@ -214,6 +234,38 @@ class ODEModel(eqx.Module):
                 f"{type(e).__name__}: {e}"
             ) from e
         check_vector_field_output(out, self.dim, self.name)
+
+
+def _symmetry_spec(symmetry, names, angles):
+    """(`symmetry` as given, its groups as indices or None for "auto")."""
+    if isinstance(symmetry, str):
+        if symmetry != "auto":
+            raise ValueError(
+                f'`symmetry` must be "auto", None or groups of names; got {symmetry!r}.'
+            )
+        return "auto", None
+    if symmetry is None:
+        return None, ()
+    groups = []
+    try:
+        groups = [tuple(str(n) for n in g) for g in symmetry]
+    except TypeError:
+        raise TypeError(
+            f"`symmetry` must be groups of coordinate names, e.g. [('a', 'b')]; got {symmetry!r}."
+        ) from None
+    seen: set = set()
+    for g in groups:
+        unknown = [n for n in g if n not in names]
+        if unknown or len(g) < 2 or seen & set(g):
+            raise ValueError(
+                f"`symmetry` group {g} must name >= 2 coordinates of {names}, each in one "
+                f"group only{f'; unknown: {unknown}' if unknown else ''}."
+            )
+        if len({n in angles for n in g}) > 1:
+            raise ValueError(f"`symmetry` group {g} mixes angles and other coordinates.")
+        seen |= set(g)
+    spec = tuple(groups)
+    return spec, tuple(tuple(names.index(n) for n in g) for g in spec)
 
 
 def _count_surfaces(events: Callable, dim: int, args) -> int:

@@ -142,6 +142,14 @@ NEWTON_ITERATIONS = 30
 """Newton steps before `refine_orbit` gives up (it converges in ~3-6 from a settled
 trial; a guess farther off may need more, or may not converge)."""
 
+SYMMETRY_TOL = 1e-9
+"""Relative tolerance of a shift symmetry (`_identify.symmetry`): a singular value of
+the stacked Jacobians below it (times the largest) is a kernel direction, and a
+shifted field must equal the field to it (times 1 + its size). float64 Jacobians of
+an exactly symmetric field give ~1e-16; a field whose symmetry is broken by a term
+of relative size 1e-9 or more is not treated as symmetric (its family is not one
+attractor then, and its members are grouped as separate fixed points)."""
+
 NEUTRAL_TOL = 1e-8
 """Relative tolerance within which an eigenvalue's real part counts as zero, or a
 Floquet multiplier's modulus as 1: the attractor is then *neutral* (`stable` 0.5),

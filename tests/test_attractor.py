@@ -105,9 +105,10 @@ def test_templates_see_what_the_result_reports():
         assert float(r.lyapunov_max) == d.get("lyapunov_max", math.nan)
         assert float(r.stable) == d["stable"] == 1.0
         assert float(r.winding_theta) == d["winding"]["theta"]
+        assert int(r.family_dim) == d["family_dim"] == 0  # no symmetry: isolated
         present = {"kind", "period", "winding", "winding_rate", "lo", "hi", "lyapunov_max",
                    "lyapunov_error", "stable", "multipliers", "eigenvalues", "multiplier_max",
-                   "newton_residual", "refined_state", "features"}  # fmt: skip
+                   "newton_residual", "family_dim", "refined_state", "features"}  # fmt: skip
         if name == "spin":
             present.add("period_time")  # refined by Newton: its period in time units
         assert set(d) == present

@@ -197,9 +197,14 @@ def _exchange(t, y, a):
 
 
 def test_a_zero_eigenvalue_is_neutral_not_decided_by_its_rounding():
-    o = bj.fixed_point(bj.ODEModel(_exchange, ("x", "y")), [0.3, 0.1])
+    # symmetry=None: the line of equilibria is not declared a family (see below).
+    o = bj.fixed_point(bj.ODEModel(_exchange, ("x", "y"), symmetry=None), [0.3, 0.1])
     np.testing.assert_allclose(np.sort(o.eigenvalues.real), [-2.0, 0.0], atol=1e-12)
-    assert o.neutral and not o.stable and o.converged
+    assert o.neutral and not o.stable and o.converged and o.family == 0
+    # Found as the shift symmetry (x, y) -> (x + c, y + c): a family of dimension 1,
+    # stable, since its only other direction (eigenvalue -2) is.
+    o = bj.fixed_point(bj.ODEModel(_exchange, ("x", "y")), [0.3, 0.1])
+    assert o.family == 1 and o.stable and not o.neutral
     # A degenerate root (y' = -y^3): Newton ends near, not at, 0, with an eigenvalue
     # -3 y^2 ~ -1e-7 that the refinement cannot tell from zero.
     cubic = bj.ODEModel(lambda t, y, a: jnp.stack([-y[0], -(y[1] ** 3)]), ("x", "y"))
@@ -219,8 +224,14 @@ def test_a_zero_eigenvalue_is_neutral_not_decided_by_its_rounding():
 def test_a_neutral_fixed_point_is_reported_neutral_by_a_run():
     # Every trial starts within 1e-3 of the origin: all settle on one point of the line
     # of equilibria (within cluster_tol), one attractor with a zero eigenvalue.
-    model = bj.ODEModel(_exchange, ("x", "y"))
+    model = bj.ODEModel(_exchange, ("x", "y"), symmetry=None)
     res = bj.basin_stability(model, {"x": (-1e-3, 1e-3), "y": (-1e-3, 1e-3)}, 50, progress=False)
     assert list(res.attractor.values) == ["FP", "unresolved", "diverged"]
     assert float(res.stable.sel(attractor="FP")) == 0.5
     assert "neutral" in bj.table(res).splitlines()[1]
+    # With the symmetry found, trials from far apart end on different points of the
+    # line (x + y is conserved) and still make one attractor: the family, stable.
+    res = bj.basin_stability(bj.ODEModel(_exchange, ("x", "y")), {"x": (-1, 1), "y": (-1, 1)},
+                             50, progress=False)  # fmt: skip
+    assert list(res.attractor.values) == ["FP", "unresolved", "diverged"]
+    assert float(res.stable.sel(attractor="FP")) == 1.0 and int(res.family_dim[0]) == 1

@@ -146,6 +146,12 @@ class Attractor(Mapping):
     - `multiplier_max`: the largest modulus of `multipliers` (NaN: none).
     - `newton_residual`: the final residual (max norm) of the Newton refinement;
         `stable` is known only where it is below `newton_tol`.
+    - `family_dim`: the dimension of the continuous family of such attractors it
+        belongs to (0: isolated; 1: e.g. a circle of equilibria, every global phase
+        shift of a synchronous state): the model's shift symmetries
+        (`_identify.symmetry`), quotiented out before grouping, so the family is one
+        attractor; its neutral directions are left out of `stable`. Regular
+        attractors analysed.
     - `refined_state`: a state on the Newton-refined orbit (on the section where the
         model has one), ordered as `model.names`.
     - `kind_note`: why `kind` is `irregular` though the exponents said `chaotic` or
@@ -182,6 +188,7 @@ class Attractor(Mapping):
     eigenvalues: list[complex] | None = None
     multiplier_max: float | None = None
     newton_residual: float | None = None
+    family_dim: int | None = None
     refined_state: list[float] | None = None
     features: dict[str, Any] | None = None
     kind_note: str | None = None

@@ -24,6 +24,7 @@ class Layout(eqx.Module):
     plain: tuple[int, ...] = eqx.field(static=True)
     forced: bool = eqx.field(static=True)
     n_events: int = eqx.field(static=True, default=0)
+    shifts: tuple[tuple[int, ...], ...] = eqx.field(static=True, default=())  # symmetry groups
 
     @property
     def n_embed(self) -> int:
@@ -42,7 +43,8 @@ class Layout(eqx.Module):
     def of(model: ODEModel) -> "Layout":
         angles = model.angle_index
         plain = tuple(i for i in range(model.dim) if i not in angles)
-        return Layout(model.dim, angles, plain, model.period is not None, model.n_events)
+        forced = model.period is not None
+        return Layout(model.dim, angles, plain, forced, model.n_events, model.shifts or ())
 
     @property
     def angle_embedding(self) -> tuple[tuple[int, ...], tuple[int, ...]]:

@@ -25,6 +25,7 @@ matched, stored and described with no other edit.
 import jax.numpy as jnp
 
 from .._settings import Settings
+from . import symmetry
 from .record import BlockRecord
 
 
@@ -72,6 +73,8 @@ def judge(lay, s: Settings, ring: BlockRecord):
 
 def _judge_forced(lay, s: Settings, ring: BlockRecord):
     end, lo, hi, adv, hits = ring.end, ring.lo, ring.hi, ring.advance, ring.hits
+    if lay.shifts:  # compared relative to each symmetry group (`symmetry`)
+        end = symmetry.quotient_embedded(lay, end)
     W = end.shape[0]
     comparable = jnp.concatenate([end, adv, hits], axis=1)
     errors = jnp.stack(
@@ -84,12 +87,14 @@ def _judge_forced(lay, s: Settings, ring: BlockRecord):
     p = jnp.maximum(period, 1).astype(end.dtype)
     turns = jnp.round(jnp.sum(jnp.where(last, adv, 0.0), axis=0) / (2 * jnp.pi))
     skip = _angle_mask(lay, turns != 0)
+    lo_p = _relative(lay, jnp.min(jnp.where(last, lo, big), axis=0), skip)
+    hi_p = _relative(lay, jnp.max(jnp.where(last, hi, -big), axis=0), skip)
     feats = {
         "min": jnp.min(jnp.where(last, end, big), axis=0),
         "mean": jnp.sum(jnp.where(last, end, 0.0), axis=0) / p,
         "max": jnp.max(jnp.where(last, end, -big), axis=0),
-        "lo": jnp.where(skip, 0.0, jnp.min(jnp.where(last, lo, big), axis=0)),
-        "hi": jnp.where(skip, 0.0, jnp.max(jnp.where(last, hi, -big), axis=0)),
+        "lo": jnp.where(skip, 0.0, lo_p),
+        "hi": jnp.where(skip, 0.0, hi_p),
     }
     events = jnp.sum(jnp.where(last, hits, 0.0), axis=0)  # per P periods
     disc = {
@@ -113,13 +118,28 @@ def _relative_phases(lay, end, rotating):
     return jnp.where(rotating[None, :, None], rel, 0.0)
 
 
-def _phase_test(lay, end, rotating, h):
-    """(residual, lo, hi) of the relative phases: halves compared as the extremes are."""
+def _phase_test(lay, end, adv, rotating, h):
+    """(residual, consistent, lo, hi) of the relative phases: halves compared as the
+    extremes are. A relative phase that itself turns (a node slipping against the
+    first rotating angle, as in a solitary state of a power grid) carries no phase
+    relation: it is left out, as rotating angles' extremes are; it must slip in both
+    halves or in neither."""
     rel = _relative_phases(lay, end, rotating)
+    ref = jnp.argmax(rotating)
+    slip1 = jnp.abs(jnp.sum(adv[:h] - adv[:h, ref][:, None], axis=0)) > 2 * jnp.pi
+    slip2 = jnp.abs(jnp.sum(adv[h:] - adv[h:, ref][:, None], axis=0)) > 2 * jnp.pi
+    consistent = jnp.all(slip1 == slip2)
+    rel = jnp.where(slip1[None, :, None], 0.0, rel)
     lo1, lo2 = jnp.min(rel[:h], axis=0), jnp.min(rel[h:], axis=0)
     hi1, hi2 = jnp.max(rel[:h], axis=0), jnp.max(rel[h:], axis=0)
     residual = jnp.max(jnp.maximum(jnp.abs(lo1 - lo2), jnp.abs(hi1 - hi2)))
-    return residual, jnp.minimum(lo1, lo2), jnp.maximum(hi1, hi2)
+    return residual, consistent, jnp.minimum(lo1, lo2), jnp.maximum(hi1, hi2)
+
+
+def _relative(lay, x, skip):
+    """State-shaped `x` relative to each symmetry group's reference member (as it is
+    without symmetries): every member of a family of attractors looks the same."""
+    return symmetry.quotient_state(lay, x, skip) if lay.shifts else x
 
 
 def _judge_autonomous(lay, s: Settings, ring: BlockRecord):
@@ -135,7 +155,10 @@ def _judge_autonomous(lay, s: Settings, ring: BlockRecord):
     consistent = jnp.all(rot1 == rot2) & jnp.all(~rot1 | rotating)
     direction = jnp.where(rotating, jnp.sign(turn1 + turn2), 0).astype(jnp.int32)
     skip = _angle_mask(lay, rotating)
-    diff = jnp.maximum(jnp.abs(lo1 - lo2), jnp.abs(hi1 - hi2))
+    lo1, lo2, hi1, hi2 = (_relative(lay, x, skip) for x in (lo1, lo2, hi1, hi2))
+    # Angles that do not rotate are compared on the circle: one at rest at +-pi whose
+    # wrapped value flips between the two ends from block to block has settled.
+    diff = jnp.maximum(jnp.abs(lay.wrap(lo1 - lo2)), jnp.abs(lay.wrap(hi1 - hi2)))
     # Event surfaces: hit in both halves or in neither (counts per half vary by one
     # with the phase, so only whether a surface is hit is compared and kept).
     hit1, hit2 = jnp.sum(hits[:h], axis=0) > 0, jnp.sum(hits[h:], axis=0) > 0
@@ -151,8 +174,9 @@ def _judge_autonomous(lay, s: Settings, ring: BlockRecord):
         consistent = consistent & recurs
     residual = jnp.max(jnp.where(skip, 0.0, diff))
     if lay.angles:  # rotating angles settle when their relative phases do
-        phase_residual, phase_lo, phase_hi = _phase_test(lay, ring.end, rotating, h)
+        phase_residual, locked, phase_lo, phase_hi = _phase_test(lay, ring.end, adv, rotating, h)
         residual = jnp.maximum(residual, phase_residual)
+        consistent = consistent & locked
     settled = (residual < s.settle_tol) & consistent
     # The mean rate of an angle that does not rotate is its net displacement over the
     # window: it depends on the phase at which the window cuts the orbit, so it is

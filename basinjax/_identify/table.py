@@ -13,6 +13,7 @@ import functools as ft
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array
 
 from .record import IRREGULAR, Features
@@ -32,11 +33,36 @@ def _every(test, a, b) -> Array:
     )
 
 
-def _match(f: Features, t: Features, tol, z, floor):
+CIRCULAR = ("lo", "hi", "event_lo", "event_hi")
+"""Regular features whose angle components are positions on the circle: compared as
+the shortest arc between them (a fixed point at +pi and one at -pi are the same)."""
+
+
+def circular(regular_shapes: dict, angles) -> dict:
+    """Per regular feature, a mask of the components compared on the circle: the
+    `angles` (state,) mask for the features in `CIRCULAR`, False elsewhere."""
+    angles = np.asarray(angles, bool)
+    return {
+        k: np.broadcast_to(angles if k in CIRCULAR else False, v.shape).copy()
+        for k, v in regular_shapes.items()
+    }
+
+
+def _arc(d, on):
+    return jnp.where(on, jnp.mod(d + jnp.pi, 2 * jnp.pi) - jnp.pi, d)
+
+
+def _match(f: Features, t: Features, tols):
     """(trial, entry) matrix: equal discrete features, and regular features within
-    `tol`; for irregular trials, statistics within `z` combined standard errors."""
+    `tol` (angles on the circle); for irregular trials, statistics within `z`
+    combined standard errors."""
+    tol, z, floor, circ = tols
     same = _every(lambda a, b: a == b, f.disc, t.disc)
-    close = _every(lambda a, b: jnp.abs(a - b) <= tol, f.regular, t.regular)
+    diffs = {k: _arc(f.regular[k][:, None] - t.regular[k][None, :], circ[k]) for k in circ}
+    close = ft.reduce(
+        jnp.logical_and,
+        [jnp.all((jnp.abs(d) <= tol).reshape(*d.shape[:2], -1), axis=-1) for d in diffs.values()],
+    )
     allowed = z * jnp.sqrt(f.error[:, None] ** 2 + t.error[None, :] ** 2) + floor
     alike = jnp.all(jnp.abs(f.value[:, None] - t.value[None, :]) <= allowed, axis=-1)
     irregular = (f.disc["period"] == IRREGULAR)[:, None]
@@ -53,16 +79,16 @@ def group(features: Features, valid, table: Features, n_used, tols):
         which have settled.
     - `table`, `n_used`: the table so far (`Features` with a leading axis of fixed
         capacity K), and how many entries it holds.
-    - `tols`: `(cluster_tol, stat_z, settle_tol)`: regular features within the first;
+    - `tols`: `(cluster_tol, stat_z, settle_tol, circular)`: regular features within
+        the first (the components `circular` marks, see `circular`, on the circle);
         statistics of irregular trials within `stat_z` errors plus `settle_tol`.
 
     **Returns:** `(labels, table, n_used)`; label -1 for trials not valid, or beyond
     the table's capacity.
     """
-    tol, z, floor = tols
     K = table.disc["period"].shape[0]
     used = jnp.arange(K) < n_used
-    m = _match(features, table, tol, z, floor) & used[None, :] & valid[:, None]
+    m = _match(features, table, tols) & used[None, :] & valid[:, None]
     labels = jnp.where(jnp.any(m, axis=1), jnp.argmax(m, axis=1), -1)
 
     def cond(c):
@@ -74,7 +100,7 @@ def group(features: Features, valid, table: Features, n_used, tols):
         j = jnp.argmax(valid & (labels < 0))
         tab = jax.tree.map(lambda t, x: t.at[n].set(x[j]), tab, features)
         entry = jax.tree.map(lambda t: t[n][None], tab)
-        new = _match(features, entry, tol, z, floor)[:, 0]
+        new = _match(features, entry, tols)[:, 0]
         labels = jnp.where(valid & (labels < 0) & new, n, labels)
         labels = labels.at[j].set(n)  # a NaN-free rep always matches itself
         return labels, tab, n + 1

@@ -24,6 +24,7 @@ import numpy as np
 import xarray as xr
 
 from .. import defaults
+from .._identify import symmetry
 from .._identify.attractor import Attractor
 from .._identify.outcome import Outcome
 from .._model import ODEModel
@@ -49,6 +50,9 @@ def provenance(model: ODEModel, s: Settings, extra: dict) -> dict:
     if model.period is not None:
         attrs["period"] = float(model.period)
     attrs["angles"] = json.dumps(list(model.angles))
+    groups = symmetry.resolve(model).shifts
+    attrs["symmetry"] = json.dumps([[model.names[i] for i in g] for g in groups])
+    attrs["symmetry_source"] = "found" if model.symmetry == "auto" else "declared"
     attrs.update({f"param_{k}": v for k, v in model.params().items()})
     attrs.update(extra)
     attrs.update(s.as_attrs())
@@ -182,6 +186,14 @@ def _stability_vars(model: ODEModel, out: Outcome) -> dict:
             get("newton_residual"),
             {"long_name": "final residual (max norm) of the Newton refinement of the "
              "orbit or fixed point (NaN: not refined)"},
+        ),
+        "family_dim": (
+            "attractor",
+            get("family_dim"),
+            {"long_name": "dimension of the continuous family of such attractors "
+             "(0: isolated; 1: a circle of equilibria, ...; NaN: not analysed)",
+             "comment": "from the model's shift symmetries (ODEModel(symmetry=...)); "
+             "the family is one attractor, stable when every other direction is"},
         ),
     }  # fmt: skip
 

@@ -34,6 +34,7 @@ import numpy as np
 from .. import defaults
 from .._engine import step
 from .._float64 import float64
+from .._identify import symmetry
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
@@ -60,6 +61,9 @@ class Orbit:
     - `residual`: the final Newton residual (max norm; NaN when the iteration gave
         up on a NaN); `converged`: below `newton_tol`;
     - `autonomous`: an orbit of an autonomous model (its trivial multiplier removed).
+    - `family`: the dimension of the continuous family it belongs to (the model's
+        shift symmetries, `_identify.symmetry`): 0 for an isolated one. Its neutral
+        directions are left out of `stable`.
     """
 
     state: np.ndarray
@@ -77,6 +81,8 @@ class Orbit:
 
     autonomous: bool = False
     neutral: bool = False
+    family: int = 0  # dimension of the family of such orbits (`_identify.symmetry`)
+    note: str | None = None  # why `stable` is unknown, when it is not Newton's residual
 
     @property
     def lyapunov_max(self) -> float:
@@ -187,7 +193,9 @@ def _newton(fun, z0, s: Settings):
     return z, float(np.max(np.abs(r))), J
 
 
-def _verdict(margin: np.ndarray, matrix: np.ndarray, residual: float, s: Settings) -> dict:
+def _verdict(
+    margin: np.ndarray, matrix: np.ndarray, residual: float, s: Settings, family: int = 0
+) -> dict:
     """`stable` and `neutral` from the margins of stability (the eigenvalues' real
     parts, or the multipliers' moduli less 1) of `matrix` (the Jacobian, or the
     monodromy matrix) at a root that Newton left at `residual`; `stable` None
@@ -201,6 +209,9 @@ def _verdict(margin: np.ndarray, matrix: np.ndarray, residual: float, s: Setting
     tol = defaults.NEUTRAL_TOL * scale
     if math.isfinite(residual):
         tol += 2 * math.sqrt(scale * residual)
+    if family:
+        near = np.argsort(np.abs(margin))[:family]
+        margin = np.delete(margin, near[np.abs(margin[near]) <= tol])
     stable = bool(np.all(margin < -tol))
     if not residual < s.newton_tol:
         return {"stable": None, "neutral": False}
@@ -218,6 +229,7 @@ def fixed_point(model: ODEModel, guess, *, settings: Settings | None = None) -> 
     fun = lambda y: _field_and_jacobian(model, y)  # noqa: E731
     y, res, J = _newton(fun, np.asarray(guess, float), s)
     eig = np.linalg.eigvals(J)
+    family = symmetry.family_dimension(symmetry.resolve(model).shifts)
     return Orbit(
         state=y,
         period=0,
@@ -226,7 +238,18 @@ def fixed_point(model: ODEModel, guess, *, settings: Settings | None = None) -> 
         eigenvalues=eig,
         residual=res,
         converged=res < s.newton_tol,
-        **_verdict(eig.real, J, res, s),
+        family=family,
+        **_verdict(eig.real, J, res, s, family),
+    )
+
+
+def _collapsed(T: float, guess: float, s: Settings) -> str | None:
+    """Why Newton's period `T` is no orbit's (it fell to the trivial root T -> 0)."""
+    if T > max(s.dt, 0.25 * guess):
+        return None
+    return (
+        f"Newton's period collapsed ({T:.3g} from a guess of {guess:.3g}): no periodic "
+        "orbit near the guess (a relative periodic orbit or a torus?); stability unknown"
     )
 
 
@@ -261,6 +284,7 @@ def refine_orbit(
     reading `stable` as a bool.
     """
     s = settings or model.settings or Settings()
+    shifts = symmetry.resolve(model).shifts
     model = _core(model)
     guess = np.asarray(guess, float)
     if guess.shape != (model.dim,):
@@ -273,6 +297,7 @@ def refine_orbit(
         fun = lambda y: _forced_residual(model, s.engine, y, period)  # noqa: E731
         y, res, J = _newton(fun, guess, s)
         mult = np.linalg.eigvals(J + np.eye(model.dim))  # dPhi_P/dy
+        family = symmetry.family_dimension(shifts)
         return Orbit(
             state=np.asarray(_wrap(model, jnp.asarray(y))),
             period=period,
@@ -281,7 +306,8 @@ def refine_orbit(
             eigenvalues=np.zeros(0, complex),
             residual=res,
             converged=res < s.newton_tol,
-            **_verdict(np.abs(mult) - 1, J + np.eye(model.dim), res, s),
+            family=family,
+            **_verdict(np.abs(mult) - 1, J + np.eye(model.dim), res, s, family),
         )
     if time is None or not time > 0:
         raise ValueError(
@@ -296,8 +322,12 @@ def refine_orbit(
     fun = lambda z: _autonomous_residual(model, scaled, z, y_ref, f_ref)  # noqa: E731
     z, res, J = _newton(fun, np.append(guess, time), s)
     y, T = z[:-1], float(z[-1])
+    note = _collapsed(T, time, s)
+    if note:  # Phi_0(y) = y: the trivial root, no orbit
+        res, T = math.nan, math.nan
     mult = np.linalg.eigvals(J[:-1, :-1] + np.eye(model.dim))  # dPhi_T/dy
     mult = np.delete(mult, np.argmin(np.abs(mult - 1)))  # the trivial one, along the flow
+    family = symmetry.family_dimension(shifts, np.asarray(model.vector_field(0.0, y, model.args)))
     return Orbit(
         state=np.asarray(_wrap(model, jnp.asarray(y))),
         period=period,
@@ -307,5 +337,7 @@ def refine_orbit(
         residual=res,
         converged=res < s.newton_tol,
         autonomous=True,
-        **_verdict(np.abs(mult) - 1, J[:-1, :-1] + np.eye(model.dim), res, s),
+        family=family,
+        note=note,
+        **_verdict(np.abs(mult) - 1, J[:-1, :-1] + np.eye(model.dim), res, s, family),
     )

@@ -147,8 +147,11 @@ def _regular(model: ODEModel, s: Settings, desc: Attractor, rep, orbit: dict | N
         else 0.5
         if result.neutral
         else float(result.stable),
-        stability_note=None if result.converged else _not_converged(s, result.residual),
+        stability_note=None
+        if result.converged
+        else result.note or _not_converged(s, result.residual),
         newton_residual=result.residual,
+        family_dim=result.family,
         refined_state=result.state.tolist(),
     )
     if model.period is None and result.period_time:

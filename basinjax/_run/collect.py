@@ -72,11 +72,15 @@ class Collector:
     as an uninterrupted one does.
     """
 
-    def __init__(self, s, n, shapes: Features, batch: int, keep_trials: bool = True):
+    def __init__(self, s, n, shapes: Features, batch: int, keep_trials: bool = True, angles=None):
         dtype = shapes.value.dtype
         self.shapes = shapes  # one trial's `Features`, as the engine makes them
         self.table = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.tol = tuple(np.asarray(v, dtype) for v in (s.cluster_tol, s.stat_z, s.settle_tol))
+        dim = shapes.regular["lo"].shape[-1]  # `angles`: (state,) mask, compared on the circle
+        self.tol += (
+            table.circular(shapes.regular, np.zeros(dim, bool) if angles is None else angles),
+        )
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None

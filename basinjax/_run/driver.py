@@ -14,6 +14,7 @@ from tqdm.auto import tqdm
 
 from .._engine import pool as engine
 from .._engine.step import as_dtype
+from .._identify import symmetry
 from .._identify.outcome import Outcome
 from .._model import ODEModel
 from .._settings import Settings
@@ -91,11 +92,13 @@ def run(
     queue is a task on the cluster, with a lane pool of its own. Without
     `keep_trials`, only counts are kept: memory does not grow with n.
     """
+    model = symmetry.resolve(model)  # before any tracing: the layout carries them
     devices = worker_devices(s)
     job = job_for(model, s, initial, n, len(devices))
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
     shapes = engine.trial_feature_shapes(model, job.engine, job.dtype)
-    collect = Collector(s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials)
+    angles = np.isin(np.arange(model.dim), model.angle_index)
+    collect = Collector(s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials, angles=angles)
     if store is not None:
         for part in store.parts():
             collect(part)
