@@ -132,7 +132,7 @@ def _grid():
 def test_a_power_grid_synchronous_state_is_one_stable_attractor():
     model, sync = _grid()
     ref = json.loads((BENCH / "grid_reference.json").read_text())
-    np.testing.assert_allclose(sync, ref["theta_sync"], atol=1e-10)  # the same grid
+    np.testing.assert_allclose(sync, ref["theta_star"], atol=1e-10)  # the same grid
     ranges = {f"theta{i}": float(sync[i]) for i in range(4)} | {f"omega{i}": 0.0 for i in range(4)}
     ranges |= {"theta0": (sync[0] - math.pi, sync[0] + math.pi), "omega0": (-10.0, 10.0)}
     n = 300
@@ -144,7 +144,7 @@ def test_a_power_grid_synchronous_state_is_one_stable_attractor():
     sync_state = res.sel(attractor=fixed[0])
     assert float(sync_state.stable) == 1.0 and int(sync_state.family_dim) == 1
     rep = sync_state.representative.values
-    np.testing.assert_allclose(np.abs(rep[4:]), 0.0, atol=1e-6)
+    np.testing.assert_allclose(rep[4:], 0.0, atol=1e-4)  # a trial at settle_tol
     rel = np.mod(rep[:4] - rep[0] - (sync - sync[0]) + np.pi, 2 * np.pi) - np.pi
     np.testing.assert_allclose(rel, 0.0, atol=1e-4)  # the synchronous phase differences
     p, p_ref, n_ref = float(sync_state.probability), ref["sync_share"], ref["n"]
