@@ -79,7 +79,10 @@ class Analysis:
     exponents over `lyapunov_blocks` blocks in `lyapunov_batches` batches, zero within
     `lyapunov_zero_tol` plus `lyapunov_z` standard errors; Newton's method to
     `newton_tol` in at most `newton_iterations` steps; orbits traced over
-    `orbit_blocks` blocks."""
+    `orbit_blocks` blocks. `recheck`: chaotic and quasi-periodic entries checked on a
+    few of their trials at a finer step and over a longer observation
+    (`_run/recheck.py`). `proximity`: unresolved trials placed on a known irregular
+    attractor they are within its own scale of (`_run/proximity.py`)."""
 
     linear_stability: bool = True
     lyapunov_blocks: int = defaults.LYAPUNOV_BLOCKS
@@ -89,6 +92,8 @@ class Analysis:
     newton_tol: float = defaults.NEWTON_TOL
     newton_iterations: int = defaults.NEWTON_ITERATIONS
     orbit_blocks: int = defaults.ORBIT_BLOCKS
+    recheck: bool = True
+    proximity: bool = True
 
 
 @dataclasses.dataclass(frozen=True)

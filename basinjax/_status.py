@@ -13,6 +13,7 @@ class Status(enum.IntEnum):
     SETTLED = 0  # on an attractor: periodic, rotating, at rest or irregular
     UNRESOLVED = 1  # nothing decided within `max_blocks`
     DIVERGED = 2  # left the bounded region or became non-finite
+    NEAR = 3  # unresolved, then found on a known attractor by proximity (`_run/proximity`)
 
     @property
     def message(self) -> str:
@@ -23,6 +24,7 @@ _MESSAGES = {
     Status.SETTLED: "settled on an attractor",
     Status.UNRESOLVED: "nothing decided within max_blocks",
     Status.DIVERGED: "diverged (beyond divergence_bound, or not finite)",
+    Status.NEAR: "on a known attractor by proximity (its statistics had not converged)",
 }
 
 UNRESOLVED = "unresolved"

@@ -82,7 +82,7 @@ def _check_numbers(s) -> None:
               "divergence_bound")  # fmt: skip
     for name in floats:
         check_positive_float(getattr(s, name), name)
-    for name in ("linear_stability", "diagnose"):
+    for name in ("linear_stability", "diagnose", "recheck", "proximity"):
         if not isinstance(getattr(s, name), bool | np.bool_):
             raise TypeError(f"`{name}` must be True or False; got {getattr(s, name)!r}.")
     if s.workers is not None:

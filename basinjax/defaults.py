@@ -213,6 +213,12 @@ PROBE_TRIALS = 32
 which setting to change: enough for a majority to be clear, few enough to cost
 seconds."""
 
+TRANSIENT_ESCAPES = 2
+"""Probe trials of a chaotic entry that must leave it for a regular attractor, observed
+4x longer, for it to be reported as a chaotic transient (`_run/recheck.py`). A trial
+on a chaotic attractor never leaves it; two, not one, so that a single trial judged
+on the set while it was still on its way elsewhere does not decide."""
+
 COMPILATION_CACHE_BYTES = 4 * 2**30
 """Size bound of the compilation cache `enable_compilation_cache` turns on (oldest
 entries evicted first). ~115 MB held every compilation of a full test-suite run; the
@@ -342,3 +348,9 @@ faster for the bell at 512 lanes, bit-for-bit the same result)."""
 
 EVENT_MIN_LANES = 64
 """Below this many lanes, crossings are located for the whole pool at once."""
+
+
+PROXIMITY_BLOCKS = 1000
+"""Blocks of an irregular attractor's representative trajectory whose ends make the
+point cloud unresolved trials are compared with (`_run/proximity.py`): enough for the
+cloud to cover a low-dimensional chaotic attractor, few enough to cost a second."""

@@ -25,7 +25,7 @@ def _record(**more) -> Attractor:
 def test_kind_values_are_the_strings_templates_compare_with():
     assert [k.value for k in Kind] == [
         "fixed_point", "periodic", "rotation", "limit_cycle", "chaotic", "quasiperiodic",
-        "irregular",
+        "irregular", "transient",
     ]  # fmt: skip
     d = _record()
     assert d.kind is Kind.PERIODIC and d["kind"] == "periodic"

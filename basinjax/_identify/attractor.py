@@ -25,11 +25,12 @@ class Kind(enum.StrEnum):
     CHAOTIC = "chaotic"  # irregular, largest Lyapunov exponent > 0
     QUASIPERIODIC = "quasiperiodic"  # irregular, largest exponent(s) zero: a torus
     IRREGULAR = "irregular"  # irregular, not (or not yet) told apart by its exponents
+    TRANSIENT = "transient"  # chaotic, but trials leave it: a chaotic saddle (`escape_time`)
 
     @property
     def statistical(self) -> bool:
         """Kinds whose generated names are ordered by their statistics (`mean`)."""
-        return self in (Kind.CHAOTIC, Kind.QUASIPERIODIC, Kind.IRREGULAR)
+        return self in (Kind.CHAOTIC, Kind.QUASIPERIODIC, Kind.IRREGULAR, Kind.TRANSIENT)
 
 
 class _FrozenDict(dict):
@@ -158,6 +159,11 @@ class Attractor(Mapping):
         `quasiperiodic`: that kind is impossible for the model (chaos in an autonomous
         flow of dimension 2 or less, or in a forced flow of dimension 1; a torus in an
         autonomous planar flow that is not itself a torus): a numerical artefact.
+    - `escape_time`: for a `transient` entry, the mean time (model units) trials stay
+        on it before they leave, estimated on the probes of `_run/recheck.py`.
+    - `escape_time_min`: for a chaotic entry that none of those probes left, the 95%
+        lower bound on the mean lifetime a transient would need: how far "attractor"
+        was checked.
     - `features`: `{name: value}`, every regular feature of the settle test
         (`_identify/settle.py`) by name, as the attractor table matched them: a
         feature added there is seen here with no other edit. Regular attractors.
@@ -192,6 +198,8 @@ class Attractor(Mapping):
     refined_state: list[float] | None = None
     features: dict[str, Any] | None = None
     kind_note: str | None = None
+    escape_time: float | None = None
+    escape_time_min: float | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "kind", Kind(self.kind))

@@ -25,3 +25,5 @@ class Outcome:
     # and per trial which they were (None when the run kept counts only).
     overflow: int = 0
     no_room: np.ndarray | None = None
+    # Where each unresolved trial ended (trial -> state; keep_trials runs only).
+    unresolved_final: dict | None = None

@@ -7,7 +7,8 @@ measured, attrs are provenance for people):
 - coords: `trial`; one per state coordinate on `trial` (the initial conditions,
   named as the state); `attractor` (names, then `unresolved`, `diverged`); `state`;
 - per trial: `label` (position along `attractor`), `status` (0 settled,
-  1 unresolved, 2 diverged), `blocks` (blocks integrated);
+  1 unresolved, 2 diverged, 3 near: placed on an attractor by proximity), `blocks`
+  (blocks integrated);
 - per attractor: `count`, `probability`, `stderr`, `ci_low`, `ci_high` (Wilson score
   interval at `confidence`), `kind`, `period`, `winding_<angle>`, `representative`,
   `orbit_min`, `orbit_max` (attractor, state); with the linear analysis
@@ -73,6 +74,33 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
             {
                 "long_name": "period in forcing periods, or in returns to the Poincare "
                 "section of an autonomous model (0: unknown, -1: no attractor)"
+            },
+        ),
+        "kind_note": (
+            "attractor",
+            np.array(["" if d is None else d.kind_note or "" for d in descs], dtype=object),
+            {
+                "long_name": "why the kind is what it is, where it was re-examined ('' if not)",
+                "comment": "chaos impossible for the model, a step artefact, or a transient",
+            },
+        ),
+        "escape_time": (
+            "attractor",
+            np.array(
+                [math.nan if d is None else _field(d, "escape_time", math.nan) for d in descs],
+                float,
+            ),
+            {
+                "long_name": "mean time on a transient chaotic set before trials leave it "
+                "(model time units; NaN: not a transient)"
+            },
+        ),
+        "escape_time_min": (
+            "attractor",
+            np.array([_field(d, "escape_time_min", math.nan) for d in descs], float),
+            {
+                "long_name": "chaotic attractors no probe left in the extended observation: "
+                "a transient would have a mean lifetime above this (95%; model time units)"
             },
         ),
         "representative": (
@@ -239,7 +267,10 @@ def _trial_vars(out: Outcome) -> dict:
         "status": (
             "trial",
             out.status.astype(np.int8),
-            {"long_name": "0 settled, 1 unresolved, 2 diverged"},
+            {
+                "long_name": "0 settled, 1 unresolved, 2 diverged, 3 on a known attractor by "
+                "proximity (it had not settled)"
+            },
         ),
         "blocks": (
             "trial",

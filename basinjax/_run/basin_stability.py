@@ -13,9 +13,10 @@ from .._io import results
 from .._model import ODEModel
 from .._settings import Settings
 from .._validate import check_memory, check_positive_int, check_ranges, check_seed, warn_user
-from . import diagnose, driver
+from . import diagnose, driver, proximity
 from . import precision as sequential
 from .collect import per_trial_bytes
+from .recheck import recheck
 
 
 def resolve_settings(model: ODEModel, overrides: dict) -> Settings:
@@ -182,12 +183,15 @@ def basin_stability(
     finally:
         if opened is not None:
             opened.close()
-    return results.build(model, s, out, _explained(model, s, out, n, attrs))
+    out, refused = proximity.assign(model, s, out)
+    out, checked = recheck(model, s, out, n)
+    return results.build(model, s, out, _explained(model, s, out, n, attrs, checked + refused))
 
 
-def _explained(model, s, out, n: int, attrs: dict) -> dict:
-    """attrs with a `hint` (also warned) when many trials failed (`_run/diagnose.py`)."""
-    hint = diagnose.explain(model, s, out, n)
+def _explained(model, s, out, n: int, attrs: dict, checked=()) -> dict:
+    """attrs with a `hint` (also warned) when many trials failed (`_run/diagnose.py`)
+    or an irregular verdict did not hold up (`checked`, from `_run/recheck.py`)."""
+    hint = " ".join([*checked, diagnose.explain(model, s, out, n) or ""]).strip()
     if hint:
         warn_user(hint)
         return {**attrs, "hint": hint}
@@ -218,4 +222,7 @@ def _until_precise(model, s, initial, n_max, attrs, *, target: float, progress, 
         "confidence": defaults.CONFIDENCE,
         "confidence_per_look": level,
     }
-    return results.build(model, s, out, _explained(model, s, out, n, attrs), confidence=level)
+    out, refused = proximity.assign(model, s, out)
+    out, checked = recheck(model, s, out, n)
+    attrs = _explained(model, s, out, n, attrs, checked + refused)
+    return results.build(model, s, out, attrs, confidence=level)

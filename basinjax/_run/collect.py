@@ -94,6 +94,7 @@ class Collector:
         self.entry_counts = np.zeros(s.max_attractors, np.int64)
         self.fail_counts = {UNRESOLVED: 0, DIVERGED: 0, "overflow": 0}
         self.rep: dict[int, Representative] = {}  # per table entry
+        self.unresolved_final: dict[int, np.ndarray] = {}  # trial -> its last state
 
     @property
     def n_used(self) -> int:
@@ -127,6 +128,9 @@ class Collector:
         self.done.mark(idx)
         self._count(lab, status)
         final = np.asarray(out.final)[:c]
+        if self.keep:  # where an unresolved trial ended: `_run/proximity` goes on from it
+            for j in np.flatnonzero(status == Status.UNRESOLVED):
+                self.unresolved_final[int(idx[j])] = final[j]
         for k in np.unique(lab[lab >= 0]):
             members = np.flatnonzero(lab == k)
             j = members[np.argmin(idx[members])]

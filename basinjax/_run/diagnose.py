@@ -7,10 +7,9 @@ a step too coarse for the vector field (chatter at a discontinuity, a fast time
 scale) from transients that are only slow; if neither does, the settle test itself
 does not pass on their motion. Settled trials that found the attractor table full
 are counted as unresolved too, but the setting to change is `max_attractors`: they
-are told apart and not run again. Trials on an attractor whose kind is impossible
-for the model (`Attractor.kind_note`: chaos in a planar flow) are probed at the
-finer step too, and the step is named only if it puts them on a regular attractor.
-The answer is a warning, the result's `hint` attribute and a line under its table.
+are told apart and not run again. (Attractors whose kind did not hold up are
+re-examined by `_run/recheck.py`.) The answer is a warning, the result's `hint`
+attribute and a line under its table.
 """
 
 import numpy as np
@@ -67,7 +66,6 @@ def explain(model: ODEModel, s: Settings, out: Outcome, n: int) -> str | None:
         )
     if unresolved > defaults.FAILED_SHARE * n:
         parts.append(_unresolved(model, s, out, n, unresolved))
-    parts += _impossible(model, s, out, n)
     if diverged > defaults.FAILED_SHARE * n:
         name, value, _ = _finer(model, s)
         parts.append(
@@ -109,26 +107,3 @@ def _unresolved(model, s, out, n: int, unresolved: int) -> str:
             f"settle_tol={s.settle_tol:g}); see docs/limitations.md."
         )
     return head + probe + advice
-
-
-def _impossible(model, s, out, n: int) -> list[str]:
-    """A hint for trials on attractors whose kind is impossible for the model, once
-    a 4x finer step has been checked on a few of them."""
-    odd = [k for k, d in enumerate(out.descs) if d is not None and d.get("kind_note")]
-    if not odd or out.status is None:
-        return []
-    on = np.flatnonzero(np.isin(out.label, odd) & (out.status == Status.SETTLED))
-    if len(on) <= defaults.FAILED_SHARE * n:
-        return []
-    y0 = np.ascontiguousarray(out.initial[on[: defaults.PROBE_TRIALS]])
-    name, value, finer = _finer(model, s)
-    fixed, m = _regular_count(model, finer, y0), len(y0)
-    names = ", ".join(out.names[k] for k in odd)
-    head = (
-        f"{len(on) / n:.0%} of trials ({len(on)} of {n}) are on {names}, reported "
-        f"irregular: {out.descs[odd[0]]['kind_note']}. Of {m} of them run again with a "
-        f"4x finer step ({name}={value:g}), {fixed} settle on a regular attractor."
-    )
-    if fixed >= m / 2:
-        return [head + f" The step is too coarse for this vector field: pass {name}={value:g}."]
-    return [head + " A finer step does not settle them either; see docs/limitations.md."]

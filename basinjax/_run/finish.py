@@ -90,6 +90,7 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
         out.label, out.status = _trial_labels(c, index, n_att)
         out.blocks, out.initial = c.blocks, y0
         out.no_room = (c.status == Status.SETTLED) & (c.label < 0)
+        out.unresolved_final = c.unresolved_final
     return out
 
 

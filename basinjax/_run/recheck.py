@@ -1,0 +1,164 @@
+"""Irregular verdicts checked on a few of their own trials before they are reported.
+
+A chaotic or quasi-periodic entry rests on two things the run itself cannot see: that
+the step resolves the motion, and that the trials stay on the set. Up to
+`defaults.PROBE_TRIALS` of its trials are run again from their initial conditions:
+
+- **at a 4x finer step**: where at least half of them then settle on a regular
+  attractor, the irregular motion was the step's (chatter at a stiff switch); the
+  entry becomes `irregular` with a `kind_note`, and the hint names the step, which
+  has just been seen to work on them;
+- **chaotic entries, observed 4x longer** (`observe_after` x 4): a trial on a chaotic
+  attractor never leaves it. Where at least `defaults.TRANSIENT_ESCAPES` of them
+  then leave it for a regular attractor, the set is a chaotic *transient* (a chaotic
+  saddle, as Lorenz below its crisis at r ~ 24.06): the entry's kind becomes
+  `transient`, with `escape_time`, the mean time on the set of an exponential escape
+  from the share of probes still on it after the extended observation (counted from
+  the block at which the run judged each on the set: escape is memoryless). They are then observed
+  16x longer too, and the hint names the longer observation only where it put most
+  of them on an attractor. Where none left, `escape_time_min` says how far the claim
+  was checked: the mean lifetime of a transient no probe left in that time is above
+  it with 95% confidence (total probe time / ln 20).
+
+Entries whose kind `_linear.kinds` found impossible for the model (chaos in a planar
+flow: `kind_note`) are already `irregular`; their trials are run at the finer step
+too, and the hint names it only if it puts them on a regular attractor (with
+`diagnose`). With `recheck=False` the chaotic and quasi-periodic entries are not
+checked (their verdicts are then the run's alone).
+"""
+
+import numpy as np
+
+from .. import defaults
+from .._engine.step import block_steps
+from .._identify.attractor import Attractor, Kind
+from .._identify.outcome import Outcome
+from .._model import ODEModel
+from .._settings import Settings
+from .._status import Status
+from . import diagnose
+
+
+def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome, list[str]]:
+    """`out` with its irregular entries checked (see the module), and the hints."""
+    if out.status is None:
+        return out, []
+    descs, hints = list(out.descs), []
+    for k, d in enumerate(out.descs):
+        if d is None:
+            continue
+        members = np.flatnonzero((out.label == k) & (out.status == Status.SETTLED))
+        probes = members[: defaults.PROBE_TRIALS]
+        y0 = np.ascontiguousarray(out.initial[probes])
+        if d.kind == Kind.IRREGULAR and d.kind_note and s.diagnose:
+            if len(members) > defaults.FAILED_SHARE * n:
+                hints.append(_impossible(model, s, out.names[k], d, len(members) / n, y0))
+            continue
+        if d.kind not in (Kind.CHAOTIC, Kind.QUASIPERIODIC) or not s.recheck or len(y0) < 2:
+            continue
+        d, hint = _step(model, s, out.names[k], d, y0)
+        if hint is None and d.kind == Kind.CHAOTIC:
+            d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[probes])
+        descs[k] = d
+        hints += [hint] if hint else []
+    out.descs = descs
+    return out, hints
+
+
+def _impossible(model, s, name: str, d: Attractor, share: float, y0) -> str:
+    """The hint for trials on an entry whose kind is impossible for the model (its
+    `kind_note`, from `_linear.kinds`), once a 4x finer step has been tried on them."""
+    setting, value, finer = diagnose._finer(model, s)
+    fixed, m = diagnose._regular_count(model, finer, y0), len(y0)
+    head = (
+        f"{share:.0%} of trials are on {name}, reported irregular: {d.kind_note}. Of {m} of "
+        f"them run again with a 4x finer step ({setting}={value:g}), {fixed} settle on a "
+        "regular attractor."
+    )
+    if fixed >= m / 2:
+        return head + f" The step is too coarse for this vector field: pass {setting}={value:g}."
+    return head + " A finer step does not settle them either; see docs/limitations.md."
+
+
+def _step(model, s, name: str, d: Attractor, y0) -> tuple[Attractor, str | None]:
+    setting, value, finer = diagnose._finer(model, s)
+    regular, m = diagnose._regular_count(model, finer, y0), len(y0)
+    if regular < m / 2:
+        return d, None
+    note = (
+        f"reported {d.kind.value} at the run's step, but {regular} of {m} of its trials "
+        f"settle on a regular attractor at a 4x finer step ({setting}={value:g}): "
+        "a step artefact"
+    )
+    hint = (
+        f"{name}: {note}. The step is too coarse for this vector field: pass {setting}={value:g}."
+    )
+    return d.replace(kind=Kind.IRREGULAR, kind_note=note), hint
+
+
+def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, str | None]:
+    """Observed `LONGER[0]` times longer; where trials leave, longer still, to find an
+    observation that ends most of them (the one the hint names). `judged`: the block
+    at which each probe was judged on the set in the run: it stayed at least that
+    long, and the lifetime is counted from there (an exponential escape is memoryless:
+    the time it stays on from any moment has the same mean)."""
+    m, block = len(y0), block_steps(model, s).duration
+    for times in LONGER:
+        after = times * s.observe_after
+        left, blocks = _leave(model, s, y0, after)
+        k = int(left.sum())
+        if k < defaults.TRANSIENT_ESCAPES:
+            if times == LONGER[0]:  # no trial left: how long it would take, at least
+                stayed = float(np.sum(np.maximum(blocks - judged, 0)) * block)
+                return d.replace(escape_time_min=stayed / np.log(20)), None
+            break
+        found = (after, k, *_lifetime(left, blocks, judged, after, block))
+        if k >= m / 2:
+            break
+    after, k, tau, se = found
+    note = (
+        f"a chaotic transient, not an attractor: observed {after // s.observe_after}x longer "
+        f"(observe_after={after}), {k} of {m} of its trials left it for a regular attractor; "
+        f"mean escape time ~ {tau:.3g} +- {se:.2g} time units"
+    )
+    if k >= m / 2:
+        hint = f"{name} is {note}. To follow its trials to where they end, "
+        hint += f"pass observe_after={after}."
+    else:
+        hint = f"{name} is {note}. Most of them stay longer than that: no setting tried ends them."
+    return d.replace(kind=Kind.TRANSIENT, kind_note=note, escape_time=tau), hint
+
+
+def _lifetime(left, blocks, judged, after: int, block: float) -> tuple[float, float]:
+    """(mean lifetime, its standard error) on the set of an exponential escape, from
+    which probes left within the time from their judging to `after` (the fraction
+    that stayed, S = exp(-time / tau); it does not count the time a trial takes to
+    settle where it went, which an escape time read off `blocks` would). Where all
+    left: their times on the set, summed over the escapes, an estimate from above."""
+    m, k = len(left), int(left.sum())
+    if k == m:
+        tau = float(np.sum(np.maximum(blocks - judged, 0)) * block / k)
+        return tau, tau / np.sqrt(k)
+    span = float(np.mean(np.maximum(after - judged, 1)) * block)
+    stay = (m - k) / m
+    tau = span / -np.log(stay)
+    return tau, tau * np.sqrt((1 - stay) / (m * stay)) / -np.log(stay)
+
+
+LONGER = (4, 16)
+"""How many times `observe_after` the chaotic entries' probes are observed: 4x always,
+16x where some left at 4x (a transient; to find an observation that ends most)."""
+
+
+def _leave(model, s, y0, after: int):
+    """(left, blocks): which probes settle on a regular attractor when observation
+    starts after `after` blocks, and the blocks each ran."""
+    longer = s.replace(
+        observe_after=after,
+        max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window),
+        linear_stability=False,
+        workers=1,
+    )
+    probe = diagnose._probe(model, longer, y0)
+    regular = np.array([x is not None and x["kind"] in diagnose._REGULAR for x in probe.descs])
+    return (probe.status == Status.SETTLED) & regular[probe.label], probe.blocks

@@ -1,0 +1,53 @@
+"""Chaotic verdicts checked on their own trials (issue #21, point 5): a chaotic set
+that trials leave when observed longer is a transient, reported with its escape time.
+
+Truths: Lorenz below its crisis at r ~ 24.06 has a chaotic saddle, not a chaotic
+attractor. Independent numpy RK4 references (2,000 trials each, followed until they
+settle within 1 of C+-) give its lifetime: at r = 23.5 an exponential tail with mean
+2197 +- 63 time units (fit from t = 500; `benchmarks/lorenz235_reference.py`), at
+r = 23.9 175,045 +- 13,232 (`benchmarks/lorenz239_reference.py`; 74% of trials still
+on it at t = 20,000).
+"""
+
+import json
+import math
+import pathlib
+
+import pytest
+
+import basinjax as bj
+
+from .systems import LORENZ_RANGES, lorenz
+
+BENCH = pathlib.Path(__file__).parents[1] / "benchmarks"
+
+
+def _tau(name: str, key: str) -> tuple[float, float]:
+    ref = json.loads((BENCH / name).read_text())
+    return ref[key]
+
+
+def test_a_chaotic_saddle_is_reported_as_a_transient_with_its_escape_time():
+    with pytest.warns(RuntimeWarning, match="chaotic transient"):
+        res = bj.basin_stability(lorenz(23.5), LORENZ_RANGES, 100, seed=1, progress=False)
+    kinds = dict(zip(res.attractor.values, res.kind.values, strict=True))
+    assert "chaotic" not in kinds.values()
+    (name,) = [a for a, k in kinds.items() if k == "transient"]
+    fit = json.loads((BENCH / "lorenz235_reference.json").read_text())
+    ref = fit["main_dt_0p01"]["tail_exponential_fits"]["500"]
+    tau = float(res.escape_time.sel(attractor=name))
+    # The estimate's own standard error, from the share of 32 probes still on the set.
+    note = str(res.kind_note.sel(attractor=name).values)
+    se = float(note.rsplit("+-", 1)[1].split()[0])
+    assert abs(tau - ref["tau"]) <= 3 * math.hypot(se, ref["se_tau"]), (tau, se, ref)
+    assert "observe_after=" in res.attrs["hint"]
+
+
+def test_a_saddle_that_outlives_the_check_is_chaotic_with_a_true_lower_bound():
+    res = bj.basin_stability(lorenz(23.9), LORENZ_RANGES, 100, seed=1, progress=False)
+    assert str(res.kind.sel(attractor="C").values) == "chaotic"
+    bound = float(res.escape_time_min.sel(attractor="C"))
+    ref = json.loads((BENCH / "lorenz239_reference.json").read_text())
+    tail = ref["main_n2000_dt0.01"]["tail_other_t0_check"]["500"]
+    assert 1000 < bound < tail["tau_mle"] - 3 * tail["tau_se"]  # a bound, and below the truth
+    assert math.isnan(float(res.escape_time.sel(attractor="C")))
