@@ -75,3 +75,14 @@ def test_chaos_in_a_planar_flow_is_not_reported_and_the_checked_hint_works():
     cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
     assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
     assert "chaotic" not in kinds.values()
+
+
+def test_when_no_setting_helps_the_hint_says_so_and_names_none():
+    # x drifts for ever (x' = 0.01), y decays: nothing settles at any step or budget.
+    drift = bj.ODEModel(lambda t, y, a: jnp.stack([0.01 + 0 * y[0], -y[1]]), ("x", "y"))
+    with pytest.warns(RuntimeWarning, match="Neither settles them"):
+        res = bj.basin_stability(drift, {"x": (-1, 1), "y": (-1, 1)}, 40, progress=False)
+    assert float(res.probability.sel(attractor="unresolved")) == 1.0
+    hint = res.attrs["hint"]
+    assert "0 settle with a 4x finer step" in hint and "0 with max_blocks=9000" in hint
+    assert "pass dt=" not in hint and "pass max_blocks=" not in hint

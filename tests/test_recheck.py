@@ -13,6 +13,7 @@ import json
 import math
 import pathlib
 
+import jax.numpy as jnp
 import pytest
 
 import basinjax as bj
@@ -51,3 +52,29 @@ def test_a_saddle_that_outlives_the_check_is_chaotic_with_a_true_lower_bound():
     tail = ref["main_n2000_dt0.01"]["tail_other_t0_check"]["500"]
     assert 1000 < bound < tail["tau_mle"] - 3 * tail["tau_se"]  # a bound, and below the truth
     assert math.isnan(float(res.escape_time.sel(attractor="C")))
+
+
+def _belt3(t, y, args):
+    # The stick-slip belt oscillator of tests/test_diagnose.py with a third, decaying
+    # coordinate: 3-D, so chaos is not ruled out by the dimension; at the default step
+    # the chatter at the stick looks chaotic (lambda1 ~ +0.22).
+    x, v, z = y
+    rel = args["vb"] - v
+    mu = 0.3 + 0.4 * jnp.exp(-jnp.abs(rel) / 0.2)
+    return jnp.stack([v, -x - 0.02 * v + mu * jnp.tanh(rel / 1e-3), -z])
+
+
+def test_chaos_that_a_finer_step_removes_is_flagged_and_the_checked_hint_works():
+    model = bj.ODEModel(_belt3, ("x", "v", "z"), args={"vb": 0.3}, name="belt3")
+    ranges = {"x": (-2, 2), "v": (-2, 2), "z": (-1, 1)}
+    with pytest.warns(RuntimeWarning, match="step artefact"):
+        res = bj.basin_stability(model, ranges, 100, progress=False)
+    assert "chaotic" not in list(res.kind.values)
+    noted = [a for a, note in zip(res.attractor.values, res.kind_note.values, strict=True) if note]
+    assert noted and all(str(res.kind.sel(attractor=a).values) == "irregular" for a in noted)
+    assert "pass dt=0.005" in res.attrs["hint"]
+    fixed = bj.basin_stability(model, ranges, 100, dt=0.005, progress=False)
+    kinds = dict(zip(fixed.attractor.values, fixed.kind.values, strict=True))
+    cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
+    assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
+    assert "chaotic" not in kinds.values()
