@@ -83,6 +83,10 @@ class ODEModel(eqx.Module):
         groups of coordinate names that shift together, e.g.
         `[("theta0", "theta1", "theta2")]` (checked on the field: a group that is not
         a symmetry is refused).
+    - `features`: `features(y, args) -> 1-D array`, what decides the outcome where the
+        researcher knows it (e.g. each node's frequency: synchronous or not). Every
+        settled trial is followed `window` blocks more; trials whose features agree
+        within basinjax's statistical rule are one attractor (`_run/featurize.py`).
     """
 
     vector_field: Callable = eqx.field(static=True)
@@ -101,6 +105,7 @@ class ODEModel(eqx.Module):
     n_events: int = eqx.field(static=True, default=0)  # event surfaces; 0 if smooth
     symmetry: object = eqx.field(static=True, default="auto")  # as given
     shifts: tuple[tuple[int, ...], ...] | None = eqx.field(static=True, default=None)  # None: auto
+    features: Callable | None = eqx.field(static=True, default=None)
 
     def __init__(
         self,
@@ -119,6 +124,7 @@ class ODEModel(eqx.Module):
         constraint: Callable | None = None,
         section: Callable | None = None,
         symmetry="auto",
+        features: Callable | None = None,
     ):
         names, angles, period = check_model_fields(vector_field, names, period, angles)
         for t in templates:
@@ -148,6 +154,13 @@ class ODEModel(eqx.Module):
         self.reset = reset
         self.constraint = constraint
         self.section = section
+        if features is not None and not callable(features):
+            raise TypeError(
+                f"`features` must be callable, features(y, args) -> array; got {features!r}."
+            )
+        self.features = features
+        if features is not None:
+            _feature_count(features, len(names), args)
         self.n_events = 0 if events is None else _count_surfaces(events, len(names), args)
         self.symmetry, self.shifts = _symmetry_spec(symmetry, names, angles)
 
@@ -266,6 +279,23 @@ def _symmetry_spec(symmetry, names, angles):
         seen |= set(g)
     spec = tuple(groups)
     return spec, tuple(tuple(names.index(n) for n in g) for g in spec)
+
+
+def _feature_count(features: Callable, dim: int, args) -> int:
+    """Trace `features` once abstractly: it must return a 1-D array of floats."""
+    y = jax.ShapeDtypeStruct((dim,), np.float64)
+    try:
+        out = jax.eval_shape(lambda y: features(y, args), y)
+    except Exception as e:  # the user's function failed to trace: say so plainly
+        raise ValueError(
+            f"`features` failed when called as features(y, args) with y of shape ({dim},): "
+            f"{type(e).__name__}: {e}"
+        ) from e
+    if getattr(out, "ndim", None) != 1 or not out.shape[0]:
+        raise ValueError(
+            f"`features` must return a non-empty 1-D array; got shape {getattr(out, 'shape', out)}."
+        )
+    return int(out.shape[0])
 
 
 def _count_surfaces(events: Callable, dim: int, args) -> int:

@@ -129,14 +129,19 @@ def _grid():
     return model, sync
 
 
-def test_a_power_grid_synchronous_state_is_one_stable_attractor():
+@pytest.fixture(scope="module")
+def grid_run():
     model, sync = _grid()
-    ref = json.loads((BENCH / "grid_reference.json").read_text())
-    np.testing.assert_allclose(sync, ref["theta_star"], atol=1e-10)  # the same grid
     ranges = {f"theta{i}": float(sync[i]) for i in range(4)} | {f"omega{i}": 0.0 for i in range(4)}
     ranges |= {"theta0": (sync[0] - math.pi, sync[0] + math.pi), "omega0": (-10.0, 10.0)}
+    return bj.basin_stability(model, ranges, 300, seed=0, progress=False), sync
+
+
+def test_a_power_grid_synchronous_state_is_one_stable_attractor(grid_run):
+    res, sync = grid_run
+    ref = json.loads((BENCH / "grid_reference.json").read_text())
+    np.testing.assert_allclose(sync, ref["theta_star"], atol=1e-10)  # the same grid
     n = 300
-    res = bj.basin_stability(model, ranges, n, seed=0, progress=False)
     fixed = [
         a for a in res.attractor.values if str(res.kind.sel(attractor=a).values) == "fixed_point"
     ]
@@ -151,3 +156,38 @@ def test_a_power_grid_synchronous_state_is_one_stable_attractor():
     se = math.sqrt(p * (1 - p) / n + p_ref * (1 - p_ref) / n_ref)
     assert abs(p - p_ref) <= 3 * se, (p, p_ref, se)
     assert float(res.probability.sel(attractor="unresolved")) < 0.02
+
+
+def _speed(y, a):
+    return jnp.max(jnp.abs(y[4:]))[None]  # the fastest node's frequency: 0 when in sync
+
+
+def test_user_features_decide_the_outcome_by_basinjaxs_own_rule(grid_run):
+    """Issue #21, point 4: with `features` (here: is any node turning?) the outcome is
+    what they say. The grid's non-synchronous states (node 0 turning alone, node 3
+    alone, two clusters: all with a node near 10 rad per time unit) become one
+    outcome; the synchronous state keeps exactly its trials and its share."""
+    base, sync = _grid()
+    model = bj.ODEModel(_swing, GRID, args=base.args, angles=GRID[:4], features=_speed)
+    ranges = {f"theta{i}": float(sync[i]) for i in range(4)} | {f"omega{i}": 0.0 for i in range(4)}
+    ranges |= {"theta0": (sync[0] - math.pi, sync[0] + math.pi), "omega0": (-10.0, 10.0)}
+    res = bj.basin_stability(model, ranges, 300, seed=0, progress=False, linear_stability=False)
+    found = [a for a in res.attractor.values if a not in ("unresolved", "diverged")]
+    assert len(found) == 2, bj.table(res)
+    speed = res.user_features.sel(attractor=found).values[:, 0]
+    assert speed.min() < 1e-4 and 9.0 < speed.max() < 11.0  # in sync; one node near 10
+    still = found[int(np.argmin(speed))]
+    assert str(res.kind.sel(attractor=still).values) == "fixed_point"
+    ref = json.loads((BENCH / "grid_reference.json").read_text())
+    p, p_ref = float(res.probability.sel(attractor=still)), ref["sync_share"]
+    se = math.sqrt(p * (1 - p) / 300 + p_ref * (1 - p_ref) / ref["n"])
+    assert abs(p - p_ref) <= 3 * se
+    # Exactly the trials the run without features put on its synchronous fixed point.
+    plain = grid_run[0]
+    fixed = [
+        a
+        for a in plain.attractor.values
+        if str(plain.kind.sel(attractor=a).values) == "fixed_point"
+    ]
+    was = plain.label.values == list(plain.attractor.values).index(fixed[0])
+    np.testing.assert_array_equal(res.label.values == found.index(still), was)

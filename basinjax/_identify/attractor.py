@@ -164,6 +164,8 @@ class Attractor(Mapping):
     - `escape_time_min`: for a chaotic entry that none of those probes left, the 95%
         lower bound on the mean lifetime a transient would need: how far "attractor"
         was checked.
+    - `user_features`: the means of the model's own `features` over its first trial's
+        last `window` blocks (models with `features`: they decided the grouping).
     - `features`: `{name: value}`, every regular feature of the settle test
         (`_identify/settle.py`) by name, as the attractor table matched them: a
         feature added there is seen here with no other edit. Regular attractors.
@@ -200,6 +202,7 @@ class Attractor(Mapping):
     kind_note: str | None = None
     escape_time: float | None = None
     escape_time_min: float | None = None
+    user_features: list[float] | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "kind", Kind(self.kind))

@@ -27,3 +27,5 @@ class Outcome:
     no_room: np.ndarray | None = None
     # Where each unresolved trial ended (trial -> state; keep_trials runs only).
     unresolved_final: dict | None = None
+    # Every trial's last state (models with `features` only).
+    final: np.ndarray | None = None

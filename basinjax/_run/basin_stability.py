@@ -16,6 +16,7 @@ from .._validate import check_memory, check_positive_int, check_ranges, check_se
 from . import diagnose, driver, proximity
 from . import precision as sequential
 from .collect import per_trial_bytes
+from .featurize import featurize
 from .recheck import recheck
 
 
@@ -184,7 +185,7 @@ def basin_stability(
         if opened is not None:
             opened.close()
     out, refused = proximity.assign(model, s, out)
-    out, checked = recheck(model, s, out, n)
+    out, checked = recheck(model, s, featurize(model, s, out), n)
     return results.build(model, s, out, _explained(model, s, out, n, attrs, checked + refused))
 
 
@@ -223,6 +224,6 @@ def _until_precise(model, s, initial, n_max, attrs, *, target: float, progress, 
         "confidence_per_look": level,
     }
     out, refused = proximity.assign(model, s, out)
-    out, checked = recheck(model, s, out, n)
+    out, checked = recheck(model, s, featurize(model, s, out), n)
     attrs = _explained(model, s, out, n, attrs, checked + refused)
     return results.build(model, s, out, attrs, confidence=level)

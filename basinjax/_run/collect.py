@@ -72,7 +72,10 @@ class Collector:
     as an uninterrupted one does.
     """
 
-    def __init__(self, s, n, shapes: Features, batch: int, keep_trials: bool = True, angles=None):
+    def __init__(
+        self, s, n, shapes: Features, batch: int, keep_trials: bool = True, angles=None,
+        keep_finals: bool = False,
+    ):  # fmt: skip
         dtype = shapes.value.dtype
         self.shapes = shapes  # one trial's `Features`, as the engine makes them
         self.table = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
@@ -95,6 +98,8 @@ class Collector:
         self.fail_counts = {UNRESOLVED: 0, DIVERGED: 0, "overflow": 0}
         self.rep: dict[int, Representative] = {}  # per table entry
         self.unresolved_final: dict[int, np.ndarray] = {}  # trial -> its last state
+        dim = shapes.regular["lo"].shape[-1]
+        self.final = np.full((n, dim), np.nan) if keep_finals and keep_trials else None
 
     @property
     def n_used(self) -> int:
@@ -128,6 +133,8 @@ class Collector:
         self.done.mark(idx)
         self._count(lab, status)
         final = np.asarray(out.final)[:c]
+        if self.final is not None:  # every trial's last state (`_run/featurize`)
+            self.final[idx] = final
         if self.keep:  # where an unresolved trial ended: `_run/proximity` goes on from it
             for j in np.flatnonzero(status == Status.UNRESOLVED):
                 self.unresolved_final[int(idx[j])] = final[j]

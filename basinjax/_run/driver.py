@@ -98,7 +98,10 @@ def run(
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
     shapes = engine.trial_feature_shapes(model, job.engine, job.dtype)
     angles = np.isin(np.arange(model.dim), model.angle_index)
-    collect = Collector(s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials, angles=angles)
+    collect = Collector(
+        s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials, angles=angles,
+        keep_finals=model.features is not None,
+    )  # fmt: skip
     if store is not None:
         for part in store.parts():
             collect(part)

@@ -91,6 +91,7 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
         out.blocks, out.initial = c.blocks, y0
         out.no_room = (c.status == Status.SETTLED) & (c.label < 0)
         out.unresolved_final = c.unresolved_final
+        out.final = c.final
     return out
 
 

@@ -26,38 +26,15 @@ Regular entries are not used: their trials settle by the settle test, and the cl
 of a fixed point has no spread.
 """
 
-import equinox as eqx
-import jax
-import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
 from .. import defaults
-from .._engine import step
 from .._identify.outcome import Outcome
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
-
-
-@eqx.filter_jit
-def _ends(model: ODEModel, s: Settings, Y, count: int):
-    """(count, lane, embed): embedded ends of `count` blocks from the states Y."""
-
-    def body(Y, _):
-        Y1, rec = step.integrate_blocks(model, s, jnp.zeros(Y.shape[0], jnp.int32), Y)
-        return Y1, rec.end
-
-    return jax.lax.scan(body, Y, None, length=count)[1]
-
-
-def _block_ends(model, s, Y: np.ndarray, count: int) -> np.ndarray:
-    """(lane, count, embed), lanes padded to a power of two (few compilations)."""
-    m = len(Y)
-    width = max(64, 1 << (m - 1).bit_length())
-    padded = np.concatenate([Y, np.repeat(Y[:1], width - m, axis=0)])
-    out = np.asarray(_ends(model, s.replace(solver=None), jnp.asarray(padded), count))
-    return np.moveaxis(out, 0, 1)[:m]
+from .follow import block_ends
 
 
 def _cloud(points: np.ndarray, exclude: int):
@@ -82,10 +59,10 @@ def assign(model: ODEModel, s: Settings, out: Outcome) -> tuple[Outcome, list[st
     entries = [k for k in entries if np.all(np.isfinite(out.representative[k]))]
     if not entries:
         return out, []
-    reps = _block_ends(model, s, out.representative[entries], defaults.PROXIMITY_BLOCKS)
+    _, reps = block_ends(model, s, out.representative[entries], defaults.PROXIMITY_BLOCKS)
     clouds = [_cloud(c, s.window) for c in reps]
     trials = np.array(sorted(out.unresolved_final))
-    ends = _block_ends(model, s, np.stack([out.unresolved_final[t] for t in trials]), s.window)
+    _, ends = block_ends(model, s, np.stack([out.unresolved_final[t] for t in trials]), s.window)
     unresolved, notes = out.names.index("unresolved"), []
     for k, cloud in zip(entries, clouds, strict=True):
         moved = trials[_within(cloud, ends) & (out.status[trials] == Status.UNRESOLVED)]
