@@ -43,21 +43,38 @@ def test_few_failures_say_nothing():
     assert "hint" not in res.attrs and "note:" not in bj.table(res)
 
 
+WASHBOARD = bj.ODEModel(lambda t, y, a: -jnp.sin(y), ("x",), name="washboard")
+
+
 def test_a_full_table_is_reported_as_full_not_as_a_step_too_coarse():
     # x' = -sin x over (-10, 10): five stable fixed points (0, +-2 pi, +-4 pi), a table
-    # of two. The trials with no room settled: the step is not to blame.
-    washboard = bj.ODEModel(lambda t, y, a: -jnp.sin(y), ("x",), name="washboard")
+    # of three. The trials with no room settled: the step is not to blame, and the
+    # size named is checked (a second table of three held the two others).
     with pytest.warns(RuntimeWarning) as record:
         res = bj.basin_stability(
-            washboard, {"x": (-10.0, 10.0)}, 100, seed=1, max_attractors=2, progress=False
+            WASHBOARD, {"x": (-10.0, 10.0)}, 100, seed=1, max_attractors=3, progress=False
         )
     messages = [str(w.message) for w in record]
-    assert any("max_attractors=4" in m for m in messages)
+    assert any("on 2 more attractor(s), so pass max_attractors=6" in m for m in messages)
     assert not any("dt=" in m or "steps_per_period" in m for m in messages)
     hint = res.attrs["hint"]
-    assert "full attractor table" in hint and "max_attractors=4" in hint
-    assert "dt=" not in hint and "max_blocks=" not in hint and "max_attractors=4" in bj.table(res)
-    assert int(res["count"].sel(attractor="unresolved")) > 20  # all of them settled
+    assert "full attractor table" in hint and "max_attractors=6" in hint
+    assert "dt=" not in hint and "max_blocks=" not in hint and "max_attractors=6" in bj.table(res)
+    assert "(7 of 100) settled on attractors" in hint  # all of the unresolved ones settled
+    assert int(res["count"].sel(attractor="unresolved")) == 7
+    followed = bj.basin_stability(
+        WASHBOARD, {"x": (-10.0, 10.0)}, 100, seed=1, max_attractors=6, progress=False
+    )
+    assert len(followed.attractor) == 5 + 2 and int(followed["count"][-2]) == 0
+
+
+def test_a_table_too_small_for_doubling_says_so_and_names_no_size():
+    # A table of two for five attractors: doubling it would not do, so it is not named.
+    with pytest.warns(RuntimeWarning, match="no max_attractors tried holds them"):
+        res = bj.basin_stability(
+            WASHBOARD, {"x": (-10.0, 10.0)}, 100, seed=1, max_attractors=2, progress=False
+        )
+    assert "max_attractors=4" not in res.attrs["hint"]
 
 
 def test_chaos_in_a_planar_flow_is_not_reported_and_the_checked_hint_works():

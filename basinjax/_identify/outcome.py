@@ -24,6 +24,7 @@ class Outcome:
     # Settled trials the full attractor table had no room for (counted as unresolved),
     # and per trial which they were (None when the run kept counts only).
     overflow: int = 0
+    spilled: int = 0  # attractors among them (a second table's count; full: that many at least)
     no_room: np.ndarray | None = None
     # Where each unresolved trial ended (trial -> state; keep_trials runs only).
     unresolved_final: dict | None = None

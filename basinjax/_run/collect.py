@@ -55,6 +55,10 @@ def _row(tree, j: int):
     return jax.tree.map(lambda a: a[j], tree)
 
 
+def _take(tree, rows):
+    return jax.tree.map(lambda a: a[rows], tree)
+
+
 def _rows(tree, start: int, stop: int):
     return jax.tree.map(lambda a: a[start:stop], tree)
 
@@ -79,6 +83,7 @@ class Collector:
         dtype = shapes.value.dtype
         self.shapes = shapes  # one trial's `Features`, as the engine makes them
         self.table = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
+        self.spill = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.tol = tuple(np.asarray(v, dtype) for v in (s.cluster_tol, s.stat_z, s.settle_tol))
         dim = shapes.regular["lo"].shape[-1]  # `angles`: (state,) mask, compared on the circle
         self.tol += (
@@ -127,6 +132,7 @@ class Collector:
             [self._group(_rows(features, i, i + self.batch), status[i : i + self.batch])
              for i in range(0, c, self.batch)]
         )  # fmt: skip
+        self._spill(features, status, lab)
         if self.keep:
             self.label[idx], self.status[idx] = lab, status
             self.blocks[idx] = np.asarray(out.blocks)[:c]
@@ -153,13 +159,34 @@ class Collector:
         self.fail_counts[DIVERGED] += int((status == Status.DIVERGED).sum())
         self.fail_counts["overflow"] += int((settled & (lab < 0)).sum())
 
-    def _group(self, features: Features, status):
-        """`table.group` on one batch, padded to `self.batch` trials."""
+    def _group(self, features: Features, status, spill: bool = False):
+        """`table.group` on one batch, padded to `self.batch` trials (into the spill
+        table: the same shapes, the same compiled function)."""
         if self._compiling is not None:
             self._compiling.result()
             self._compiling = None
         c, pad = len(status), self.batch - len(status)
         valid = np.pad(status == Status.SETTLED, (0, pad))
-        args = jax.device_put((_pad(features, pad), valid, *self.table, self.tol), self.cpu)
-        lab, *self.table = table.group(*args)
+        into = self.spill if spill else self.table
+        args = jax.device_put((_pad(features, pad), valid, *into, self.tol), self.cpu)
+        lab, *into = table.group(*args)
+        if spill:
+            self.spill = tuple(into)
+        else:
+            self.table = tuple(into)
         return np.asarray(lab)[:c]
+
+    def _spill(self, features: Features, status, lab) -> None:
+        """Settled trials with no room in the table, grouped in a second table of the
+        same size: how many more attractors they are on (`spilled`), so that the hint
+        names a `max_attractors` that holds them, or says none tried would."""
+        lost = np.flatnonzero((status == Status.SETTLED) & (lab < 0))
+        for i in range(0, len(lost), self.batch):
+            rows = lost[i : i + self.batch]
+            self._group(_take(features, rows), status[rows], spill=True)
+
+    @property
+    def spilled(self) -> int:
+        """Attractors found among the trials with no room (at most `max_attractors`:
+        the spill table is then full too)."""
+        return int(np.asarray(self.spill[1]))

@@ -21,6 +21,7 @@ from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
 from . import driver
+from .finish import full_table_advice
 
 
 def _finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
@@ -62,7 +63,7 @@ def explain(model: ODEModel, s: Settings, out: Outcome, n: int) -> str | None:
         parts.append(
             f"{out.overflow / n:.0%} of trials ({out.overflow} of {n}) settled on attractors "
             f"the full attractor table had no room for (max_attractors={s.max_attractors}; "
-            f"counted as unresolved): pass max_attractors={2 * s.max_attractors}."
+            f"counted as unresolved): {full_table_advice(s, out.spilled)}"
         )
     if unresolved > defaults.FAILED_SHARE * n:
         parts.append(_unresolved(model, s, out, n, unresolved))

@@ -51,7 +51,7 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
         warn_user(
             f"{overflow} settled trials found no room in the attractor table "
             f"(max_attractors={s.max_attractors}); they are counted as unresolved: "
-            f"pass max_attractors={2 * s.max_attractors}."
+            + full_table_advice(s, c.spilled)
         )
     orbits: list = [None] * n_used
     if model.section is not None and n_used:
@@ -85,6 +85,7 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
     out = Outcome(
         counts=counts, names=all_names, descs=merged_descs, representative=rep,
         label=None, status=None, blocks=None, initial=None, overflow=overflow,
+        spilled=c.spilled,
     )  # fmt: skip
     if c.keep:
         out.label, out.status = _trial_labels(c, index, n_att)
@@ -93,6 +94,23 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
         out.unresolved_final = c.unresolved_final
         out.final = c.final
     return out
+
+
+def full_table_advice(s, spilled: int) -> str:
+    """What to do about a full table, checked: the trials with no room were grouped in
+    a second table of the same size (`Collector.spilled`), so doubling
+    `max_attractors` is named only where that second table held them all."""
+    if spilled < s.max_attractors:
+        return (
+            f"they are on {spilled} more attractor(s), so pass "
+            f"max_attractors={2 * s.max_attractors}."
+        )
+    return (
+        f"they are on at least {spilled} more (a second table of {s.max_attractors} "
+        "filled too), so no max_attractors tried holds them: a continuous family of "
+        "attractors (declare its symmetry: ODEModel(symmetry=...)) or attractors closer "
+        "than cluster_tol may be what fills it."
+    )
 
 
 def _contradicted_saddles(descs: list, counts: np.ndarray) -> list:

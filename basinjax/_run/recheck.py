@@ -60,7 +60,8 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
         if hint is None and d.kind == Kind.CHAOTIC:
             d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[probes])
         descs[k] = d
-        hints += [hint] if hint else []
+        # The entry says what the check found; the hint (a warning) only where it matters.
+        hints += [hint] if hint and len(members) > defaults.FAILED_SHARE * n else []
     out.descs = descs
     return out, hints
 
