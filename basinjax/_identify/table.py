@@ -13,7 +13,6 @@ import functools as ft
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 from jaxtyping import Array
 
 from .record import IRREGULAR, Features
@@ -38,39 +37,39 @@ CIRCULAR = ("lo", "hi", "event_lo", "event_hi")
 the shortest arc between them (a fixed point at +pi and one at -pi are the same)."""
 
 
-def circular(regular_shapes: dict, angles) -> dict:
-    """Per regular feature, a mask of the components compared on the circle: the
-    `angles` (state,) mask for the features in `CIRCULAR`, False elsewhere."""
-    angles = np.asarray(angles, bool)
-    return {
-        k: np.broadcast_to(angles if k in CIRCULAR else False, v.shape).copy()
-        for k, v in regular_shapes.items()
-    }
+def _close(a, b, tol, angles: tuple[int, ...]) -> Array:
+    """(trial, entry): every component within `tol`, the `angles` ones (last axis) on
+    the circle. Static index sets: the wrap costs only the angle components."""
+    d = a[:, None] - b[None, :]
+    if not angles:
+        return jnp.all((jnp.abs(d) <= tol).reshape(*d.shape[:2], -1), axis=-1)
+    plain = tuple(i for i in range(d.shape[-1]) if i not in angles)
+    arc = jnp.mod(d[..., list(angles)] + jnp.pi, 2 * jnp.pi) - jnp.pi
+    ok = jnp.abs(arc) <= tol
+    if plain:
+        ok = jnp.concatenate([ok, jnp.abs(d[..., list(plain)]) <= tol], axis=-1)
+    return jnp.all(ok.reshape(*ok.shape[:2], -1), axis=-1)
 
 
-def _arc(d, on):
-    return jnp.where(on, jnp.mod(d + jnp.pi, 2 * jnp.pi) - jnp.pi, d)
-
-
-def _match(f: Features, t: Features, tols):
+def _match(f: Features, t: Features, tols, angles: tuple[int, ...]):
     """(trial, entry) matrix: equal discrete features, and regular features within
-    `tol` (angles on the circle); for irregular trials, statistics within `z`
-    combined standard errors."""
-    tol, z, floor, circ = tols
+    `tol` (the `angles` components of the `CIRCULAR` ones on the circle); for
+    irregular trials, statistics within `z` combined standard errors."""
+    tol, z, floor = tols
     same = _every(lambda a, b: a == b, f.disc, t.disc)
-    diffs = {k: _arc(f.regular[k][:, None] - t.regular[k][None, :], circ[k]) for k in circ}
     close = ft.reduce(
         jnp.logical_and,
-        [jnp.all((jnp.abs(d) <= tol).reshape(*d.shape[:2], -1), axis=-1) for d in diffs.values()],
-    )
+        [_close(f.regular[k], t.regular[k], tol, angles if k in CIRCULAR else ())
+         for k in f.regular],
+    )  # fmt: skip
     allowed = z * jnp.sqrt(f.error[:, None] ** 2 + t.error[None, :] ** 2) + floor
     alike = jnp.all(jnp.abs(f.value[:, None] - t.value[None, :]) <= allowed, axis=-1)
     irregular = (f.disc["period"] == IRREGULAR)[:, None]
     return same & jnp.where(irregular, alike, close)
 
 
-@jax.jit
-def group(features: Features, valid, table: Features, n_used, tols):
+@ft.partial(jax.jit, static_argnames="angles")
+def group(features: Features, valid, table: Features, n_used, tols, angles: tuple[int, ...] = ()):
     """Label trials against the attractor table, adding entries for new attractors.
 
     **Arguments:**
@@ -79,16 +78,17 @@ def group(features: Features, valid, table: Features, n_used, tols):
         which have settled.
     - `table`, `n_used`: the table so far (`Features` with a leading axis of fixed
         capacity K), and how many entries it holds.
-    - `tols`: `(cluster_tol, stat_z, settle_tol, circular)`: regular features within
-        the first (the components `circular` marks, see `circular`, on the circle);
+    - `tols`: `(cluster_tol, stat_z, settle_tol)`: regular features within the first;
         statistics of irregular trials within `stat_z` errors plus `settle_tol`.
+    - `angles`: the state components that are angles (static): compared on the
+        circle in the `CIRCULAR` features.
 
     **Returns:** `(labels, table, n_used)`; label -1 for trials not valid, or beyond
     the table's capacity.
     """
     K = table.disc["period"].shape[0]
     used = jnp.arange(K) < n_used
-    m = _match(features, table, tols) & used[None, :] & valid[:, None]
+    m = _match(features, table, tols, angles) & used[None, :] & valid[:, None]
     labels = jnp.where(jnp.any(m, axis=1), jnp.argmax(m, axis=1), -1)
 
     def cond(c):
@@ -100,7 +100,7 @@ def group(features: Features, valid, table: Features, n_used, tols):
         j = jnp.argmax(valid & (labels < 0))
         tab = jax.tree.map(lambda t, x: t.at[n].set(x[j]), tab, features)
         entry = jax.tree.map(lambda t: t[n][None], tab)
-        new = _match(features, entry, tols)[:, 0]
+        new = _match(features, entry, tols, angles)[:, 0]
         labels = jnp.where(valid & (labels < 0) & new, n, labels)
         labels = labels.at[j].set(n)  # a NaN-free rep always matches itself
         return labels, tab, n + 1

@@ -85,10 +85,7 @@ class Collector:
         self.table = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.spill = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.tol = tuple(np.asarray(v, dtype) for v in (s.cluster_tol, s.stat_z, s.settle_tol))
-        dim = shapes.regular["lo"].shape[-1]  # `angles`: (state,) mask, compared on the circle
-        self.tol += (
-            table.circular(shapes.regular, np.zeros(dim, bool) if angles is None else angles),
-        )
+        self.angles = tuple(int(i) for i in np.flatnonzero(angles)) if angles is not None else ()
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None
@@ -117,7 +114,7 @@ class Collector:
         features = record.blank(self.shapes, (self.batch,))
         args = (features, np.zeros(self.batch, bool), *self.table, self.tol)
         args = jax.device_put(args, self.cpu)  # as `_group` passes them: same cache entry
-        lower = lambda: table.group.lower(*args).compile()  # noqa: E731
+        lower = lambda: table.group.lower(*args, angles=self.angles).compile()  # noqa: E731
         self._compiling = executor.submit(float64(lower))  # threads start without x64
 
     def __call__(self, out) -> int:
@@ -169,7 +166,7 @@ class Collector:
         valid = np.pad(status == Status.SETTLED, (0, pad))
         into = self.spill if spill else self.table
         args = jax.device_put((_pad(features, pad), valid, *into, self.tol), self.cpu)
-        lab, *into = table.group(*args)
+        lab, *into = table.group(*args, angles=self.angles)
         if spill:
             self.spill = tuple(into)
         else:
