@@ -165,7 +165,7 @@ def continuation(
         m = build(v)
         s_v = resolve_settings(m, settings)
         m.check_vector_field(as_dtype(s_v.dtype))
-        initial = initial_conditions(m, seed, low_j, high_j)
+        initial = initial_conditions(m, seed, low, high, dtype)
         if not steps:  # nothing to seed from: more random trials, never counted
             start = initial(np.arange(n, n + seeds))
             seeded = start

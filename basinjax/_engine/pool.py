@@ -123,6 +123,7 @@ def _features(lay: Layout, s: EngineSettings, chrono: BlockRecord, acc, k):
         acc, k, chrono.end[:, -s.judge_every :]
     )
     acc, irregular, value, error = jax.vmap(lambda *a: motion.observe(lay, s, *a))(acc, k, residual)
+    irregular = irregular & ~settled  # the settle test decides first (`_status`)
     # One set of features for both kinds, NaN where they do not apply.
     nan_where = lambda m, a: jnp.where(record.lead(m, a.ndim), jnp.nan, a)  # noqa: E731
     regular = jax.tree.map(ft.partial(nan_where, irregular), regular)
@@ -183,7 +184,9 @@ def _status(lay: Layout, s: EngineSettings, pool: Pool, v: Verdict, k, y):
     """(done, status) of every lane after a block."""
     diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
     settled = v.settled & (k >= s.min_blocks) & ~diverged
-    irregular = v.irregular & ~settled & ~diverged
+    # A trial the settle test passes is never irregular, even before `min_blocks`
+    # (it waits to finish as settled); nothing finishes before `min_blocks`.
+    irregular = v.irregular & ~v.settled & (k >= s.min_blocks) & ~diverged
     done = (pool.idx >= 0) & (settled | irregular | diverged | (k >= s.max_blocks))
     status = jnp.where(
         diverged,

@@ -12,7 +12,14 @@ from .._float64 import float64
 from .._io import results
 from .._model import ODEModel
 from .._settings import Settings
-from .._validate import check_memory, check_positive_int, check_ranges, check_seed, warn_user
+from .._validate import (
+    INT32_MAX,
+    check_memory,
+    check_positive_int,
+    check_ranges,
+    check_seed,
+    warn_user,
+)
 from . import diagnose, driver, proximity
 from . import precision as sequential
 from .collect import per_trial_bytes
@@ -31,14 +38,19 @@ def check_model(model) -> None:
         raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
 
 
-def initial_conditions(model: ODEModel, seed: int, low, high):
+def initial_conditions(model: ODEModel, seed: int, low, high, dtype=np.float64):
     """indices -> initial conditions of those trials: uniform in [low, high), and
-    admissible (by rejection) for a constrained model. Trial i's depend on (seed, i)."""
+    admissible (by rejection) for a constrained model. Trial i's depend on (seed, i).
+    Drawn in float64 and rounded to `dtype`: a float32 run starts from the float64
+    run's initial conditions, so the two compare trial by trial."""
+    low, high = np.asarray(low, np.float64), np.asarray(high, np.float64)
 
     def initial(index):
         if model.constrained:
-            return np.asarray(sampling.draw_admissible(model, seed, index, low, high)[0])
-        return np.asarray(sampling.draw(seed, index, low, high))
+            y0 = sampling.draw_admissible(model, seed, index, low, high)[0]
+        else:
+            y0 = sampling.draw(seed, index, low, high)
+        return np.asarray(y0, dtype)
 
     return initial
 
@@ -130,7 +142,7 @@ def basin_stability(
     """
     check_model(model)
     low, high = check_ranges(ranges, model.names)
-    n = check_positive_int(n, "n")
+    n = check_positive_int(n, "n", maximum=INT32_MAX)  # trial indices are int32
     seed = check_seed(seed)
     if not isinstance(keep_trials, bool):
         raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
@@ -147,7 +159,7 @@ def basin_stability(
     admissible = {}
     if model.constrained:
         admissible = admissible_volume(model, seed, low_j, high_j)
-    initial = initial_conditions(model, seed, low_j, high_j)
+    initial = initial_conditions(model, seed, low, high, dtype)
 
     attrs = {
         "seed": seed,

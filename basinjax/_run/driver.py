@@ -8,6 +8,7 @@ the same integration and identification code path.
 import os
 from collections.abc import Callable
 
+import equinox as eqx
 import jax
 import numpy as np
 from tqdm.auto import tqdm
@@ -71,6 +72,21 @@ def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int) -> Job:
     return Job(model, s.engine, initial, lanes, queue, pow2_at_least(width), dtype)
 
 
+def in_dtype(model: ODEModel, dtype) -> ODEModel:
+    """The model with its floating `args` in the run's dtype (a copy: the user's model
+    is unchanged), so that a float32 run is float32 throughout; float64 runs take the
+    model as it is (python numbers stay weakly typed, results bit for bit)."""
+    if np.dtype(dtype) == np.float64 or model.args is None:
+        return model
+
+    def cast(x):
+        if isinstance(x, bool | int) or not np.issubdtype(np.asarray(x).dtype, np.floating):
+            return x
+        return np.asarray(x, dtype)
+
+    return eqx.tree_at(lambda m: m.args, model, jax.tree.map(cast, model.args))
+
+
 def run(
     model: ODEModel,
     s: Settings,
@@ -92,7 +108,7 @@ def run(
     queue is a task on the cluster, with a lane pool of its own. Without
     `keep_trials`, only counts are kept: memory does not grow with n.
     """
-    model = symmetry.resolve(model)  # before any tracing: the layout carries them
+    model = in_dtype(symmetry.resolve(model), as_dtype(s.dtype))  # before any tracing
     devices = worker_devices(s)
     job = job_for(model, s, initial, n, len(devices))
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).

@@ -1,0 +1,67 @@
+"""Reliability at the edges (issue #22): float32 that runs and agrees with float64 on
+the same trials, `min_blocks` beyond the irregular-motion window, n beyond the int32
+trial indices."""
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import basinjax as bj
+from basinjax.models import bell, duffing, pendulum
+
+
+@pytest.mark.parametrize(
+    "model, ranges",
+    [
+        (bj.models.duffing_pendulum(), duffing.PAPER_RANGES),
+        (bj.models.driven_pendulum(), pendulum.PAPER_RANGES),
+        (bj.models.church_bell(), bell.PAPER_RANGES),
+    ],
+    ids=["duffing", "pendulum", "bell"],
+)
+def test_every_built_in_model_runs_in_float32_from_the_float64_initial_conditions(model, ranges):
+    quick = {"linear_stability": False} if model.events is not None else {}  # the bell: time
+    r32 = bj.basin_stability(model, ranges, 16, dtype="float32", progress=False, **quick)
+    assert r32.attrs["setting_dtype"] == "float32"
+    r64 = bj.basin_stability(model, ranges, 16, progress=False, linear_stability=False)
+    for name in model.names:  # the same trials: float64 draws, rounded
+        np.testing.assert_array_equal(r32[name].values, r64[name].values.astype(np.float32))
+
+
+def test_float32_labels_agree_with_float64_on_the_same_trials():
+    # Case 1 at n = 2,000: measured 1,984 of 2,000 (99.2%) with the same label.
+    model = bj.models.duffing_pendulum(**duffing.CASES[1])
+    r32 = bj.basin_stability(model, duffing.PAPER_RANGES, 2000, dtype="float32", progress=False,
+                             linear_stability=False)  # fmt: skip
+    r64 = bj.basin_stability(model, duffing.PAPER_RANGES, 2000, progress=False,
+                             linear_stability=False)  # fmt: skip
+    same = r32.attractor.values[r32.label.values] == r64.attractor.values[r64.label.values]
+    assert same.mean() >= 0.99, same.mean()
+
+
+def test_sweep_and_continuation_run_in_float32():
+    relax = bj.ODEModel(lambda t, y, a: jnp.stack([a["r"] - y[0]]), ("x",), args={"r": 0.5})
+    swept = bj.sweep(relax, "r", [0.5, 1.0], {"x": (-1, 1)}, 16, dtype="float32", progress=False)
+    assert swept.sizes["r"] == 2
+    cont = bj.continuation(relax, "r", [0.5, 1.0], {"x": (-1, 1)}, 16, dtype="float32",
+                           progress=False)  # fmt: skip
+    assert cont.sizes["r"] == 2
+
+
+def _double_well(t, y, a):
+    return jnp.stack([y[1], -0.5 * y[1] + y[0] - y[0] ** 3])
+
+
+def test_min_blocks_beyond_the_irregular_window_keeps_fixed_points_fixed():
+    model = bj.ODEModel(_double_well, ("x", "v"), name="double_well")
+    res = bj.basin_stability(model, {"x": (-2, 2), "v": (-2, 2)}, 60, min_blocks=1500,
+                             progress=False)  # fmt: skip
+    kinds = list(res.kind.values[:-2])
+    assert kinds == ["fixed_point", "fixed_point"], bj.table(res)
+    assert (res.blocks.values >= 1500).all()
+
+
+def test_n_beyond_the_int32_trial_indices_is_refused_before_any_work():
+    model = bj.ODEModel(_double_well, ("x", "v"))
+    with pytest.raises(ValueError, match=r"`n` must be an int <= 2,147,483,647"):
+        bj.basin_stability(model, {"x": (-2, 2), "v": (-2, 2)}, 2**31, keep_trials=False)
