@@ -5,6 +5,7 @@ trial indices."""
 import jax.numpy as jnp
 import numpy as np
 import pytest
+import xarray as xr
 
 import basinjax as bj
 from basinjax.models import bell, duffing, pendulum
@@ -65,3 +66,21 @@ def test_n_beyond_the_int32_trial_indices_is_refused_before_any_work():
     model = bj.ODEModel(_double_well, ("x", "v"))
     with pytest.raises(ValueError, match=r"`n` must be an int <= 2,147,483,647"):
         bj.basin_stability(model, {"x": (-2, 2), "v": (-2, 2)}, 2**31, keep_trials=False)
+
+
+def test_a_continuation_result_round_trips_identically(tmp_path):
+    relax = bj.ODEModel(lambda t, y, a: jnp.stack([a["r"] - y[0]]), ("x",), args={"r": 0.5})
+    cont = bj.continuation(relax, "r", [0.5, 1.0], {"x": (-1, 1)}, 16, progress=False)
+    assert cont.attrs["schema"] == "basinjax-result-1"
+    bj.save(cont, tmp_path / "c.nc")
+    xr.testing.assert_identical(bj.load_result(tmp_path / "c.nc"), cont)
+
+
+def test_precision_that_the_budget_cannot_reach_is_said():
+    model = bj.ODEModel(_double_well, ("x", "v"))
+    with pytest.warns(RuntimeWarning, match=r"`precision`=0.01 not reached within the budget"):
+        res = bj.basin_stability(model, {"x": (-2, 2), "v": (-2, 2)}, 300, precision=0.01,
+                                 progress=False)  # fmt: skip
+    assert res.attrs["precision_met"] == 0 and res.attrs["precision_reached"] > 0.01
+    half = float(((res.ci_high - res.ci_low) / 2).max())
+    assert res.attrs["precision_reached"] == pytest.approx(half, rel=1e-9)

@@ -175,7 +175,7 @@ def continuation(
         steps.append(_run(m, s_v, initial, n, seeded, progress=progress, label=label))
     extra = {"method": "continuation", "parameter": name, "seed": seed, "seeds": seeds,
              "match_distance": match_distance, "n": n, "values": json.dumps(values)}  # fmt: skip
-    attrs = results.provenance(first, s, extra)
+    attrs = {"schema": results.SCHEMA, **results.provenance(first, s, extra)}
     attrs.pop(f"param_{name}", None)
     return _assemble(
         steps, values, scale, name=name, limit=match_distance, n=n, states=first.names, attrs=attrs

@@ -223,18 +223,27 @@ def _until_precise(model, s, initial, n_max, attrs, *, target: float, progress, 
         )  # fmt: skip
         return out.counts
 
-    n, look, _ = sequential.run_until(counts_at, target, n_max)
+    n, look, counts = sequential.run_until(counts_at, target, n_max)
     # All n trials are kept: this integrates nothing, it only describes the attractors.
     out = driver.run(model, s, initial, n, progress=False, store=kept, keep_trials=keep_trials)
     level = sequential.look_level(look, defaults.CONFIDENCE)
+    reached = sequential.half_width(counts, n, level)
     attrs = {
         **attrs,
         "precision": target,
+        "precision_reached": reached,
+        "precision_met": int(reached <= target),
         "n_max": n_max,
         "looks": look + 1,
         "confidence": defaults.CONFIDENCE,
         "confidence_per_look": level,
     }
+    if reached > target:  # the budget ran out first: said, not hidden in the attrs
+        warn_user(
+            f"`precision`={target:g} not reached within the budget n={n_max:,}: the widest "
+            f"interval's half-width is {reached:.3g} at n={n:,} (attrs['precision_reached']); "
+            "raise n."
+        )
     out, refused = proximity.assign(model, s, out)
     out, checked = recheck(model, s, featurize(model, s, out), n)
     attrs = _explained(model, s, out, n, attrs, checked + refused)
