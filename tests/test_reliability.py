@@ -84,3 +84,18 @@ def test_precision_that_the_budget_cannot_reach_is_said():
     assert res.attrs["precision_met"] == 0 and res.attrs["precision_reached"] > 0.01
     half = float(((res.ci_high - res.ci_low) / 2).max())
     assert res.attrs["precision_reached"] == pytest.approx(half, rel=1e-9)
+
+
+def test_tipping_matches_trials_by_coordinate_name_not_position():
+    # The double well written as (x, v) and as (v, x): with the same seed and ranges
+    # the two draw different states for each named coordinate, so they are not the
+    # same trials and the pairing is refused (by position it paired them: P = 0.68).
+    xv = bj.ODEModel(_double_well, ("x", "v"))
+    vx = bj.ODEModel(lambda t, y, a: _double_well(t, y[::-1], a)[::-1], ("v", "x"))
+    ranges = {"x": (-2, 2), "v": (-2, 2)}
+    a = bj.basin_stability(xv, ranges, 40, progress=False, linear_stability=False)
+    b = bj.basin_stability(vx, ranges, 40, progress=False, linear_stability=False)
+    with pytest.raises(ValueError, match="compared by coordinate name"):
+        bj.tipping_probabilities(a, b)
+    same = bj.tipping_probabilities(a, a)  # the same trials: every basin onto itself
+    np.testing.assert_array_equal(np.diag(same.probability.values[:2, :2]), [1.0, 1.0])

@@ -21,15 +21,21 @@ from .._io.intervals import probability_vars
 from .grids import attractor_names
 
 
-def _labels(res, which: str) -> tuple[np.ndarray, list[str], np.ndarray]:
-    """(labels, names, initial conditions) of a result or a grid."""
+def _labels(res, which: str) -> tuple[np.ndarray, list[str], dict]:
+    """(labels, names, initial conditions by coordinate name) of a result or a grid."""
     if isinstance(res, xr.Dataset) and "label" in res:
         names = [str(a) for a in res.attractor.values]
-        initial = [res[c].values for c in res.coords if res[c].dims == ("trial",) and c != "trial"]
-        return res.label.values, names, np.stack(initial, axis=1)
+        initial = {
+            str(c): res[c].values for c in res.coords if res[c].dims == ("trial",) and c != "trial"
+        }
+        return res.label.values, names, initial
     if isinstance(res, xr.DataArray) and "flag_meanings" in res.attrs:
         axes = np.meshgrid(*[res[d].values for d in res.dims], indexing="ij")
-        return res.values.ravel(), attractor_names(res), np.stack([a.ravel() for a in axes], 1)
+        return (
+            res.values.ravel(),
+            attractor_names(res),
+            {str(d): a.ravel() for d, a in zip(res.dims, axes, strict=True)},
+        )
     raise TypeError(
         f"`{which}` must be a basin_stability result with its trials (keep_trials=True) "
         f"or a basins_grid result; got {type(res).__name__}."
@@ -52,10 +58,16 @@ def tipping_probabilities(before, after) -> xr.Dataset:
     """
     a, names_a, y_a = _labels(before, "before")
     b, names_b, y_b = _labels(after, "after")
-    if y_a.shape != y_b.shape or not np.array_equal(y_a, y_b):
+    # Matched by coordinate name, not by position: the same state written in another
+    # order is the same state only if every named coordinate starts where it did.
+    same = set(y_a) == set(y_b) and all(
+        y_a[c].shape == y_b[c].shape and np.array_equal(y_a[c], y_b[c]) for c in y_a
+    )
+    if not same:
         raise ValueError(
-            "`before` and `after` must start from the same initial conditions: run both "
-            "with the same `seed`, `ranges` and `n` (or the same grid)."
+            "`before` and `after` must start from the same initial conditions (compared "
+            f"by coordinate name: {sorted(y_a)} and {sorted(y_b)}): run both with the "
+            "same `seed`, `ranges`, `n` and state order (or the same grid)."
         )
     count = np.zeros((len(names_a), len(names_b)), np.int64)
     np.add.at(count, (a, b), 1)
