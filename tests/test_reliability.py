@@ -99,3 +99,14 @@ def test_tipping_matches_trials_by_coordinate_name_not_position():
         bj.tipping_probabilities(a, b)
     same = bj.tipping_probabilities(a, a)  # the same trials: every basin onto itself
     np.testing.assert_array_equal(np.diag(same.probability.values[:2, :2]), [1.0, 1.0])
+
+
+@pytest.mark.parametrize("bad", [0.25, np.nan, np.inf])
+def test_uncertainty_exponent_refuses_labels_that_are_not_integers(bad):
+    # Two basins x < 0.5 and x >= 0.5 labelled 0.25 and `bad`: truncated to int they
+    # were one basin (alpha NaN, the warning blaming `epsilons`), or "no attractor".
+    def halves(points):
+        return np.where(points[:, 0] < 0.5, 0.25, bad)
+
+    with pytest.raises(ValueError, match="`system` must return integer labels"):
+        bj.uncertainty_exponent(halves, {"x": (0, 1), "y": (0, 1)}, 200, progress=False)

@@ -42,8 +42,31 @@ def _labeller(system, names, progress, settings) -> Callable[[np.ndarray], np.nd
     if callable(system):
         if settings:
             raise TypeError(f"settings {sorted(settings)} apply to an ODEModel only.")
-        return lambda points: np.asarray(system(points)).astype(np.int64)
+        return lambda points: _integer_labels(system(points), len(points))
     raise TypeError(f"`system` must be an ODEModel or a function points -> labels; got {system!r}.")
+
+
+def _integer_labels(labels, m: int) -> np.ndarray:
+    """A labelling function's output as int labels, refused (naming `system`) where it
+    is not one int per point: a float label truncated would merge basins (0.25 and
+    0.75 both 0), a NaN or inf one become "no attractor" unseen."""
+    arr = np.asarray(labels)
+    if arr.shape != (m,):
+        raise ValueError(
+            f"`system` must return one label per point, shape ({m},); got {arr.shape}."
+        )
+    if arr.dtype.kind in "iu":
+        return arr.astype(np.int64)
+    if arr.dtype.kind != "f" or not np.all(np.isfinite(arr)) or np.any(arr != np.round(arr)):
+        bad = (
+            arr[~np.isfinite(arr) | (arr != np.round(arr))][:3]
+            if arr.dtype.kind == "f"
+            else arr[:3]
+        )
+        raise ValueError(
+            f"`system` must return integer labels (-1 for no attractor); got {bad.tolist()}."
+        )
+    return arr.astype(np.int64)
 
 
 def _pairs(seed: int, pairs: int, low, high, eps, moved):
