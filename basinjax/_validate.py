@@ -24,6 +24,26 @@ def check_positive_int(value, name: str, *, minimum: int = 1, maximum: int | Non
     return int(value)
 
 
+def check_state(value, dim: int, name: str) -> np.ndarray:
+    """A finite state of shape (dim,), as float64, or an error naming `name`."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise TypeError(f"`{name}` must be a state: {dim} numbers; got {value!r}.") from None
+    if arr.shape != (dim,):
+        raise ValueError(f"`{name}` must be a state of shape ({dim},); got shape {arr.shape}.")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"`{name}` must be finite; got {arr.tolist()}.")
+    return arr
+
+
+def check_settings_arg(s, name: str = "settings"):
+    """None, or a `basinjax.Settings` (checked by type name: no import cycle)."""
+    if s is not None and type(s).__name__ != "Settings":
+        raise TypeError(f"`{name}` must be a basinjax.Settings or None; got {type(s).__name__}.")
+    return s
+
+
 def coordinate_mask(chosen, names, allowed=None, name: str = "perturb") -> np.ndarray:
     """A bool mask over `names` from one name or a list of them (None: `allowed`, or
     all); each must be in `names` and, where `allowed` (a mask) is given, allowed."""

@@ -110,3 +110,38 @@ def test_uncertainty_exponent_refuses_labels_that_are_not_integers(bad):
 
     with pytest.raises(ValueError, match="`system` must return integer labels"):
         bj.uncertainty_exponent(halves, {"x": (0, 1), "y": (0, 1)}, 200, progress=False)
+
+
+def _forced(t, y, a):
+    return jnp.stack([y[1], -0.5 * y[1] - y[0] + jnp.cos(t)])
+
+
+FORCED = bj.ODEModel(_forced, ("x", "v"), period=2 * np.pi)
+WELL = bj.ODEModel(_double_well, ("x", "v"))
+
+
+@pytest.mark.parametrize(
+    "call, error, words",
+    [
+        (lambda: bj.fixed_point(WELL, [1.0]), ValueError, "`guess` must be a state of shape"),
+        (lambda: bj.fixed_point(WELL, [np.nan, 0.0]), ValueError, "`guess` must be finite"),
+        (lambda: bj.fixed_point(WELL, [1.0, 0.0], settings={}), TypeError, "`settings`"),
+        (lambda: bj.lyapunov_spectrum(WELL, [1.0, 0.0], blocks=-5), ValueError, "`blocks`"),
+        (lambda: bj.lyapunov_spectrum(WELL, [1.0, 0.0], blocks=0), ValueError, "`blocks`"),
+        (lambda: bj.lyapunov_spectrum(WELL, [1.0]), ValueError, "`y0` must be a state"),
+        (lambda: bj.refine_orbit(FORCED, [0.0, 0.0], time=np.inf), ValueError, "`time`"),
+        (lambda: bj.refine_orbit(FORCED, [np.nan, 0.0]), ValueError, "`guess` must be finite"),
+        (lambda: bj.refine_orbit(FORCED, [0.0, 0.0], settings={}), TypeError, "`settings`"),
+    ],
+)
+def test_the_linear_tools_name_the_argument_that_is_wrong(call, error, words):
+    with pytest.raises(error, match=words):
+        call()
+
+
+def test_the_linear_tools_take_numpy_integers_and_refuse_a_diverging_orbit():
+    orbit = bj.refine_orbit(FORCED, [0.0, 1.0], period=np.int64(1))
+    assert orbit.converged and orbit.stable
+    away = bj.ODEModel(lambda t, y, a: y**2 + 1, ("x", "y"))  # blows up in finite time
+    with pytest.raises(ValueError, match="diverged or became non-finite"):
+        bj.lyapunov_spectrum(away, [1.0, 1.0], blocks=400)

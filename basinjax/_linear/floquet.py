@@ -38,6 +38,7 @@ from .._identify import symmetry
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
+from .._validate import INT32_MAX, check_positive_int, check_settings_arg, check_state, is_real
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,7 +226,8 @@ def fixed_point(model: ODEModel, guess, *, settings: Settings | None = None) -> 
     `stable` is None when Newton did not converge, as for `refine_orbit`."""
     if model.period is not None:
         raise ValueError("`fixed_point` is for autonomous models; use `refine_orbit`.")
-    s = settings or model.settings or Settings()
+    guess = check_state(guess, model.dim, "guess")
+    s = check_settings_arg(settings) or model.settings or Settings()
     fun = lambda y: _field_and_jacobian(model, y)  # noqa: E731
     y, res, J = _newton(fun, np.asarray(guess, float), s)
     eig = np.linalg.eigvals(J)
@@ -283,15 +285,14 @@ def refine_orbit(
     neither stable nor a saddle; check `converged` (or `stable is not None`) before
     reading `stable` as a bool.
     """
-    s = settings or model.settings or Settings()
+    guess = check_state(guess, model.dim, "guess")
+    s = check_settings_arg(settings) or model.settings or Settings()
+    period = check_positive_int(period, "period", maximum=INT32_MAX)
+    if time is not None and not (is_real(time) and math.isfinite(time) and time > 0):
+        raise ValueError(f"`time` (a guess of the period) must be finite and > 0; got {time!r}.")
     shifts = symmetry.resolve(model).shifts
     model = _core(model)
-    guess = np.asarray(guess, float)
-    if guess.shape != (model.dim,):
-        raise ValueError(f"`guess` must be a state of shape ({model.dim},); got {guess.shape}.")
     if model.period is not None:
-        if not isinstance(period, int) or period < 1:
-            raise ValueError(f"`period` must be a positive int (forcing periods); got {period!r}.")
         # The period stays static: one compilation per period. A traced one (a while
         # loop under jacfwd) compiles once for all, but made the bell notebook 11% slower.
         fun = lambda y: _forced_residual(model, s.engine, y, period)  # noqa: E731

@@ -53,7 +53,7 @@ def _impossible(model: ODEModel, kind: Kind) -> str:
 
 
 def _irregular(model: ODEModel, s: Settings, desc: Attractor, rep) -> Attractor:
-    spec = lyapunov.lyapunov_spectrum(model, rep, s)
+    spec = lyapunov.spectrum(model, rep, s)
     lam, err = spec["exponents"], spec["errors"]
     # "Zero" per block (the model's time scale), in the exponents' units (per time).
     tol = s.lyapunov_zero_tol / step.block_steps(model, s).duration

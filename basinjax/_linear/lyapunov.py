@@ -19,6 +19,7 @@ from .._engine import step
 from .._float64 import float64
 from .._model import ODEModel
 from .._settings import Settings
+from .._validate import INT32_MAX, check_positive_int, check_settings_arg, check_state
 
 
 @eqx.filter_jit
@@ -55,6 +56,23 @@ def lyapunov_spectrum(
     standard errors from batch means), `time` (averaging time), and the orbit's
     extremes `lo`, `hi` and mean embedded state over the averaging time.
     """
+    if not isinstance(model, ODEModel):
+        raise TypeError(f"`model` must be a basinjax.ODEModel; got {type(model).__name__}.")
+    y0 = check_state(y0, model.dim, "y0")
+    check_settings_arg(s, "s")
+    if blocks is not None:
+        check_positive_int(blocks, "blocks", minimum=2, maximum=INT32_MAX)
+    out = spectrum(model, y0, s, blocks)
+    if not np.all(np.isfinite(out["exponents"])):
+        raise ValueError(
+            "the orbit from `y0` diverged or became non-finite within the averaging time: "
+            "no Lyapunov exponents (start on a bounded attractor)."
+        )
+    return out
+
+
+def spectrum(model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None) -> dict:
+    """`lyapunov_spectrum` without its argument checks (basinjax's own calls)."""
     s = s or model.settings or Settings()
     blocks = blocks or s.lyapunov_blocks
     batches = min(s.lyapunov_batches, blocks)
