@@ -141,5 +141,7 @@ def test_numpy_scalars_and_arrays_are_still_ranges():
 
 
 def test_memory_beyond_the_machine_is_refused_naming_n():
-    with pytest.raises(ValueError, match=r"`n` = 1,000,000,000,000 needs about .* GiB"):
-        bj.basin_stability(MODEL, PAPER_RANGES, 10**12, progress=False)
+    with pytest.raises(ValueError, match=r"`n` = 2,000,000,000 needs about .* GiB"):
+        bj.basin_stability(MODEL, PAPER_RANGES, 2 * 10**9, progress=False)
+    with pytest.raises(ValueError, match=r"`n` must be an int <= 2,147,483,647"):  # int32
+        bj.basin_stability(MODEL, PAPER_RANGES, 10**12, progress=False, keep_trials=False)

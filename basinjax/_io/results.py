@@ -110,15 +110,7 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
         ),
     }
     data.update(_orbit_vars(model, descs))
-    if model.features is not None:
-        width = max([len(d.user_features or ()) for d in descs if d is not None], default=0)
-        rows = [[math.nan] * width if d is None else d.user_features for d in descs]
-        data["user_features"] = (
-            ("attractor", "feature"),
-            np.array(rows, float).reshape(len(descs), width),
-            {"long_name": "mean of the model's own features over the last window of blocks "
-             "of the attractor's first trial: what grouped its trials"},
-        )  # fmt: skip
+    data.update(_user_feature_vars(model, descs))
     data.update(_stability_vars(model, out))
     for a in model.angles:
         data[f"winding_{a}"] = (
@@ -127,6 +119,22 @@ def attractor_vars(model: ODEModel, out: Outcome) -> dict:
             {"long_name": f"turns of {a} per forcing period (autonomous: direction)"},
         )
     return data
+
+
+def _user_feature_vars(model: ODEModel, descs: list) -> dict:
+    """Per attractor, the means of the model's own `features` (models with them)."""
+    if model.features is None:
+        return {}
+    width = max([len(d.user_features or ()) for d in descs if d is not None], default=0)
+    rows = [[math.nan] * width if d is None else d.user_features for d in descs]
+    return {
+        "user_features": (
+            ("attractor", "feature"),
+            np.array(rows, float).reshape(len(descs), width),
+            {"long_name": "mean of the model's own features over the last window of blocks "
+             "of the attractor's first trial: what grouped its trials"},
+        )
+    }  # fmt: skip
 
 
 def _orbit_vars(model: ODEModel, descs: list[Attractor | None]) -> dict:

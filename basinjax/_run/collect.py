@@ -77,7 +77,7 @@ class Collector:
     """
 
     def __init__(
-        self, s, n, shapes: Features, batch: int, keep_trials: bool = True, angles=None,
+        self, s, n, shapes: Features, batch: int, *, keep_trials: bool = True, angles=None,
         keep_finals: bool = False,
     ):  # fmt: skip
         dtype = shapes.value.dtype
