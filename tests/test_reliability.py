@@ -145,3 +145,13 @@ def test_the_linear_tools_take_numpy_integers_and_refuse_a_diverging_orbit():
     away = bj.ODEModel(lambda t, y, a: y**2 + 1, ("x", "y"))  # blows up in finite time
     with pytest.raises(ValueError, match="diverged or became non-finite"):
         bj.lyapunov_spectrum(away, [1.0, 1.0], blocks=400)
+
+
+def test_user_features_are_refused_where_they_would_be_ignored():
+    with_features = bj.ODEModel(_double_well, ("x", "v"), features=lambda y, a: y[:1])
+    ranges = {"x": (-2, 2), "v": (-2, 2)}
+    with pytest.raises(ValueError, match="needs keep_trials=True"):
+        bj.basin_stability(with_features, ranges, 10, keep_trials=False)
+    res = bj.basin_stability(with_features, ranges, 40, progress=False, linear_stability=False)
+    assert res.user_features.shape == (4, 1)  # two wells, then unresolved and diverged
+    np.testing.assert_allclose(np.sort(res.user_features.values[:2, 0]), [-1, 1], atol=1e-4)

@@ -153,6 +153,11 @@ def continuation(
     if not (is_real(match_distance) and match_distance > 0):
         raise ValueError(f"`match_distance` must be a positive number; got {match_distance!r}.")
     check_memory(n + seeds, per_trial_bytes(first, True), True)
+    if first.features is not None:
+        raise ValueError(
+            "`continuation` follows attractors by their own identity and does not read a "
+            "model's `features`; use `sweep` or `basin_stability` for them."
+        )
     s = resolve_settings(first, settings)
     dtype = as_dtype(s.dtype)
     low_j, high_j = np.asarray(low, dtype), np.asarray(high, dtype)

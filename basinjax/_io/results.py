@@ -126,7 +126,10 @@ def _user_feature_vars(model: ODEModel, descs: list) -> dict:
     if model.features is None:
         return {}
     width = max([len(d.user_features or ()) for d in descs if d is not None], default=0)
-    rows = [[math.nan] * width if d is None else d.user_features for d in descs]
+    rows = [
+        list(d.user_features) if d is not None and d.user_features else [math.nan] * width
+        for d in descs
+    ]
     return {
         "user_features": (
             ("attractor", "feature"),

@@ -146,6 +146,11 @@ def basin_stability(
     seed = check_seed(seed)
     if not isinstance(keep_trials, bool):
         raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
+    if model.features is not None and not keep_trials:
+        raise ValueError(
+            "a model with `features` needs keep_trials=True: its trials are regrouped "
+            "by them after the run, from their last states."
+        )
     if precision is not None:
         precision = sequential.check_precision(precision)
         if store is not None or client is not None:

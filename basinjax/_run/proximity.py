@@ -26,11 +26,13 @@ Regular entries are not used: their trials settle by the settle test, and the cl
 of a fixed point has no spread.
 """
 
+import jax.numpy as jnp
 import numpy as np
 from scipy.spatial import cKDTree
 
 from .. import defaults
 from .._identify.outcome import Outcome
+from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
@@ -38,7 +40,10 @@ from .follow import block_ends
 
 
 def _cloud(points: np.ndarray, exclude: int):
-    """(tree, centre, spread, scale) of one attractor's cloud (block, embed)."""
+    """(tree, centre, spread, scale) of one attractor's cloud (block, embed); None
+    where its representative's continuation did not stay finite."""
+    if not np.all(np.isfinite(points)):
+        return None
     centre, spread = points.mean(axis=0), points.std(axis=0)
     spread = np.where(spread > 0, spread, 1.0)
     z = (points - centre) / spread
@@ -79,13 +84,15 @@ def assign(model: ODEModel, s: Settings, out: Outcome) -> tuple[Outcome, list[st
 
 
 def _within(cloud, ends) -> np.ndarray:
-    """(trial,) whether every block end of each trial is within the cloud's scale."""
-    tree, centre, spread, scale = cloud
-    if not scale > 0:
+    """(trial,) whether every block end (embedded) of each trial is finite and within
+    the cloud's scale."""
+    if cloud is None or not cloud[3] > 0:
         return np.zeros(len(ends), bool)
-    z = (ends - centre) / spread
+    tree, centre, spread, scale = cloud
+    finite = np.all(np.isfinite(ends), axis=(1, 2))
+    z = (np.where(np.isfinite(ends), ends, centre) - centre) / spread
     dist = tree.query(z.reshape(-1, z.shape[-1]), p=np.inf)[0].reshape(z.shape[:2])
-    return np.all(dist <= scale, axis=1)
+    return finite & np.all(dist <= scale, axis=1)
 
 
 def _checked(model, s, y0, cloud) -> str | None:
@@ -104,12 +111,14 @@ def _checked(model, s, y0, cloud) -> str | None:
     probe = _probe(model, longer, y0)
     settled = probe.status == Status.SETTLED
     elsewhere = np.zeros(len(probe.names), bool)
+    lay = Layout.of(model)
     for j, d in enumerate(probe.descs):
-        if d is not None:
-            elsewhere[j] = (
-                d["kind"] in _REGULAR or not _within(cloud, probe.representative[j][None, None])[0]
-            )
+        if d is not None:  # the cloud is embedded: so is the probe entry's state
+            state = np.asarray(lay.embed(jnp.asarray(probe.representative[j])))
+            elsewhere[j] = d["kind"] in _REGULAR or not _within(cloud, state[None, None])[0]
+    # A probe that settled elsewhere, or diverged, left the set.
     left = int(np.sum(settled & elsewhere[probe.label]))
+    left += int(np.sum(probe.status == Status.DIVERGED))
     if not left:
         return None
     return (

@@ -13,8 +13,9 @@ the step resolves the motion, and that the trials stay on the set. Up to
   then leave it for a regular attractor, the set is a chaotic *transient* (a chaotic
   saddle, as Lorenz below its crisis at r ~ 24.06): the entry's kind becomes
   `transient`, with `escape_time`, the mean time on the set of an exponential escape
-  from the share of probes still on it after the extended observation (counted from
-  the block at which the run judged each on the set: escape is memoryless). They are then observed
+  from the share of probes still on it at the end of the extended observation
+  (counted from the block at which the run judged each on the set: escape is
+  memoryless). Where exactly one left, neither is claimed. They are then observed
   16x longer too, and the hint names the longer observation only where it put most
   of them on an attractor. Where none left, `escape_time_min` says how far the claim
   was checked: the mean lifetime of a transient no probe left in that time is above
@@ -109,11 +110,13 @@ def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, s
         left, blocks = _leave(model, s, y0, after)
         k = int(left.sum())
         if k < defaults.TRANSIENT_ESCAPES:
-            if times == LONGER[0]:  # no trial left: how long it would take, at least
+            if times == LONGER[0] and k == 0:  # none left: how long it would take, at least
                 stayed = float(np.sum(np.maximum(blocks - judged, 0)) * block)
                 return d.replace(escape_time_min=stayed / np.log(20)), None
+            if times == LONGER[0]:  # one left: neither an attractor checked nor a transient
+                return d, None
             break
-        found = (after, k, *_lifetime(left, blocks, judged, after, block))
+        found = (after, k, *_lifetime(left, blocks, judged, after + s.observe_blocks, block))
         if k >= m / 2:
             break
     after, k, tau, se = found
@@ -130,17 +133,18 @@ def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, s
     return d.replace(kind=Kind.TRANSIENT, kind_note=note, escape_time=tau), hint
 
 
-def _lifetime(left, blocks, judged, after: int, block: float) -> tuple[float, float]:
+def _lifetime(left, blocks, judged, end: int, block: float) -> tuple[float, float]:
     """(mean lifetime, its standard error) on the set of an exponential escape, from
-    which probes left within the time from their judging to `after` (the fraction
-    that stayed, S = exp(-time / tau); it does not count the time a trial takes to
-    settle where it went, which an escape time read off `blocks` would). Where all
-    left: their times on the set, summed over the escapes, an estimate from above."""
+    which probes left between their judging and `end` (the block at which the probe
+    run judges a probe still on the set irregular): the fraction that stayed is
+    S = exp(-time / tau). It does not count the time a trial takes to settle where it
+    went, which an escape time read off `blocks` would. Where all left: their times
+    on the set, summed over the escapes, an estimate from above."""
     m, k = len(left), int(left.sum())
     if k == m:
         tau = float(np.sum(np.maximum(blocks - judged, 0)) * block / k)
         return tau, tau / np.sqrt(k)
-    span = float(np.mean(np.maximum(after - judged, 1)) * block)
+    span = float(np.mean(np.maximum(end - judged, 1)) * block)
     stay = (m - k) / m
     tau = span / -np.log(stay)
     return tau, tau * np.sqrt((1 - stay) / (m * stay)) / -np.log(stay)
