@@ -155,3 +155,12 @@ def test_user_features_are_refused_where_they_would_be_ignored():
     res = bj.basin_stability(with_features, ranges, 40, progress=False, linear_stability=False)
     assert res.user_features.shape == (4, 1)  # two wells, then unresolved and diverged
     np.testing.assert_allclose(np.sort(res.user_features.values[:2, 0]), [-1, 1], atol=1e-4)
+
+
+def test_a_shock_from_an_unstable_equilibrium_is_refused():
+    # x' = x - x^3: x = 0 repels; the smallest fatal kick from it is ~0 (found: 8e-25).
+    bistable = bj.ODEModel(lambda t, y, a: y - y**3, ("x",))
+    with pytest.raises(ValueError, match="not on a stable attractor"):
+        bj.minimal_fatal_shock(bistable, [0.0], 1.0)
+    fine = bj.minimal_fatal_shock(bistable, [1.0], 2.0)  # from the stable x = 1: the kick
+    assert float(fine.size) == pytest.approx(1.0, abs=0.01)  # to x = 0 and just beyond

@@ -133,6 +133,12 @@ def minimal_fatal_shock(
         k = int(np.argmin(hi2))
         if hi2[k] < size:
             direction, size, low, to = near[k], hi2[k], lo2[k], dest2[k]
+    if size < tolerance:  # a stable attractor's basin holds a ball around it
+        raise ValueError(
+            f"a kick of {size:.3g}, below `tolerance`={tolerance:g}, already leads from `state` "
+            f"to {to}: `state` is not on a stable attractor (an unstable equilibrium or "
+            "orbit, or a point on a basin boundary). Pass a state a run settled on."
+        )
     return _result(model, y, direction * size, size, radius=radius, to=to, origin=origin, low=low)
 
 
