@@ -164,3 +164,26 @@ def test_a_shock_from_an_unstable_equilibrium_is_refused():
         bj.minimal_fatal_shock(bistable, [0.0], 1.0)
     fine = bj.minimal_fatal_shock(bistable, [1.0], 2.0)  # from the stable x = 1: the kick
     assert float(fine.size) == pytest.approx(1.0, abs=0.01)  # to x = 0 and just beyond
+
+
+def test_a_store_whose_creation_failed_on_a_full_disk_is_made_again(tmp_path, monkeypatch):
+    import errno
+    import os
+
+    model = bj.ODEModel(_double_well, ("x", "v"))
+    ranges, path = {"x": (-2, 2), "v": (-2, 2)}, tmp_path / "store"
+    real = os.fsync
+
+    def full(fd):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(os, "fsync", full)  # the manifest cannot be written
+    with pytest.raises(OSError, match="No space left"):
+        bj.basin_stability(model, ranges, 20, store=path, progress=False)
+    assert not (path / "manifest.json.tmp").exists()
+    monkeypatch.setattr(os, "fsync", real)
+    # A half-made store (as a crash during creation leaves it) is made again, too.
+    (path / "manifest.json.tmp").write_text("{")
+    res = bj.basin_stability(model, ranges, 20, store=path, progress=False)
+    plain = bj.basin_stability(model, ranges, 20, progress=False)
+    np.testing.assert_array_equal(res.label.values, plain.label.values)

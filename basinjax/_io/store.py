@@ -120,7 +120,10 @@ class Store:
         if self.path.exists() and not self.path.is_dir():
             raise StoreMismatch(f"`store` {str(self.path)!r} is a file, not a store directory.")
         if self.path.exists() and not (self.path / MANIFEST).exists():
-            if any(p.name != LOCK for p in self.path.iterdir()):
+            # A store whose creation failed (a full disk) holds at most its lock and a
+            # half-written manifest: it is made again, not refused for ever.
+            half_made = (LOCK, MANIFEST + ".tmp")
+            if any(p.name not in half_made for p in self.path.iterdir()):
                 raise StoreMismatch(
                     f"`store` {str(self.path)!r} exists but is not a basinjax store "
                     f"(no {MANIFEST}); choose a new path."
@@ -136,6 +139,7 @@ class Store:
         manifest = self.path / MANIFEST
         want = json.loads(json.dumps({"format": FORMAT, **self.fingerprint}, sort_keys=True))
         if not manifest.exists():
+            (self.path / (MANIFEST + ".tmp")).unlink(missing_ok=True)
             _atomic_write(manifest, json.dumps(want, indent=1, sort_keys=True))
             return
         try:
@@ -283,9 +287,15 @@ def _sigint_held():
 
 
 def _atomic_write(path: Path, text: str) -> None:
+    """`path` holds `text` whole, or is as it was (the temporary file is removed when
+    the write fails, e.g. on a full disk)."""
     tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
