@@ -354,3 +354,11 @@ PROXIMITY_BLOCKS = 1000
 """Blocks of an irregular attractor's representative trajectory whose ends make the
 point cloud unresolved trials are compared with (`_run/proximity.py`): enough for the
 cloud to cover a low-dimensional chaotic attractor, few enough to cost a second."""
+
+
+MAP_SHARE = 0.5
+"""Share of the kernel's memory-map limit (`vm.max_map_count`) past which basinjax
+clears JAX's compiled programs before a run (`_run/memory.py`): half leaves room for
+the run's own compilations and for the user's other work. A distinct model's programs
+took ~242 maps (measured, 2-core VM, n = 16 with linear stability), so this is reached
+after ~135 distinct models at the default limit of 65,530."""

@@ -187,3 +187,26 @@ def test_a_store_whose_creation_failed_on_a_full_disk_is_made_again(tmp_path, mo
     res = bj.basin_stability(model, ranges, 20, store=path, progress=False)
     plain = bj.basin_stability(model, ranges, 20, progress=False)
     np.testing.assert_array_equal(res.label.values, plain.label.values)
+
+
+def test_compiled_programs_are_released_before_the_memory_maps_run_out(monkeypatch):
+    from basinjax import defaults
+    from basinjax._run import memory
+
+    if memory.maps() is None:
+        pytest.skip("no /proc/self/maps here")
+    ranges = {"x": (-2, 2), "v": (-2, 2)}
+    models = [
+        bj.ODEModel(
+            lambda t, y, a, c=c: jnp.stack([y[1], -c * y[1] + y[0] - y[0] ** 3]), ("x", "v")
+        )
+        for c in (0.31, 0.32, 0.33)
+    ]
+    for m in models[:2]:
+        bj.basin_stability(m, ranges, 16, progress=False, linear_stability=False)
+    before = memory.maps()
+    monkeypatch.setattr(defaults, "MAP_SHARE", (before - 10) / memory.limit())
+    with pytest.warns(RuntimeWarning, match="cleared JAX's compiled programs"):
+        res = bj.basin_stability(models[2], ranges, 16, progress=False, linear_stability=False)
+    assert memory.maps() < before  # the release took more maps than the run added
+    assert list(res.kind.values[:2]) == ["fixed_point", "fixed_point"]

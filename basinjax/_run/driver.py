@@ -19,6 +19,7 @@ from .._identify import symmetry
 from .._identify.outcome import Outcome
 from .._model import ODEModel
 from .._settings import Settings
+from . import memory
 from .collect import Collector
 from .finish import finish
 from .workers import Job, padded, pow2_at_least, queues_of, run_local, run_on_cluster
@@ -108,6 +109,7 @@ def run(
     queue is a task on the cluster, with a lane pool of its own. Without
     `keep_trials`, only counts are kept: memory does not grow with n.
     """
+    memory.release_if_needed()  # hundreds of models in one process: before the crash
     model = in_dtype(symmetry.resolve(model), as_dtype(s.dtype))  # before any tracing
     devices = worker_devices(s)
     job = job_for(model, s, initial, n, len(devices))
