@@ -140,21 +140,15 @@ def basin_stability(
 
     **Raises:** `TypeError` / `ValueError` naming the argument, before any tracing.
     """
-    check_model(model)
-    low, high = check_ranges(ranges, model.names)
-    n = check_positive_int(n, "n", maximum=INT32_MAX)  # trial indices are int32
-    seed = check_seed(seed)
-    if not isinstance(keep_trials, bool):
-        raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
-    if model.features is not None and not keep_trials:
-        raise ValueError(
-            "a model with `features` needs keep_trials=True: its trials are regrouped "
-            "by them after the run, from their last states."
-        )
-    if precision is not None:
-        precision = sequential.check_precision(precision)
-        if store is not None or client is not None:
-            raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
+    low, high, n, seed, precision = _checked(
+        model,
+        ranges,
+        n,
+        seed,
+        keep_trials,
+        precision,
+        parallel=store is not None or client is not None,
+    )
     check_memory(n, per_trial_bytes(model, keep_trials), keep_trials)
     s = resolve_settings(model, settings)
     dtype = as_dtype(s.dtype)
@@ -204,6 +198,27 @@ def basin_stability(
     out, refused = proximity.assign(model, s, out)
     out, checked = recheck(model, s, featurize(model, s, out), n)
     return results.build(model, s, out, _explained(model, s, out, n, attrs, checked + refused))
+
+
+def _checked(model, ranges, n, seed, keep_trials, precision, *, parallel: bool):
+    """`basin_stability`'s arguments checked, before any work: (low, high, n, seed,
+    precision)."""
+    check_model(model)
+    low, high = check_ranges(ranges, model.names)
+    n = check_positive_int(n, "n", maximum=INT32_MAX)  # trial indices are int32
+    seed = check_seed(seed)
+    if not isinstance(keep_trials, bool):
+        raise TypeError(f"`keep_trials` must be True or False; got {keep_trials!r}.")
+    if model.features is not None and not keep_trials:
+        raise ValueError(
+            "a model with `features` needs keep_trials=True: its trials are regrouped "
+            "by them after the run, from their last states."
+        )
+    if precision is not None:
+        precision = sequential.check_precision(precision)
+        if parallel:
+            raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
+    return low, high, n, seed, precision
 
 
 def _explained(model, s, out, n: int, attrs: dict, checked=()) -> dict:
