@@ -13,7 +13,9 @@ Usage:
         # additionally RK4 reruns at other step sizes, and a scipy DOP853 check of a subset
 Writes grid_reference.json next to this script.
 """
+
 import os
+
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
@@ -106,7 +108,7 @@ def rhs(y):
     """y: (2N, n). Returns dy/dt (2N, n)."""
     th = y[:N]
     om = y[N:]
-    acc = B_INC @ np.sin(D_INC @ th)   # K * sum_j A_ij sin(theta_j - theta_i)
+    acc = B_INC @ np.sin(D_INC @ th)  # K * sum_j A_ij sin(theta_j - theta_i)
     acc += P_COL
     acc -= ALPHA * om
     return np.concatenate([om, acc], axis=0)
@@ -159,12 +161,15 @@ def integrate_parallel(y0_rows, dt, t_end, snapshots, chunk=1000, procs=None):
     """Split trials into chunks, integrate in a process pool, reassemble."""
     n = y0_rows.shape[0]
     bounds = list(range(0, n, chunk)) + [n]
-    jobs = [(y0_rows[a:b], dt, t_end, snapshots) for a, b in zip(bounds[:-1], bounds[1:])]
+    jobs = [
+        (y0_rows[a:b], dt, t_end, snapshots) for a, b in zip(bounds[:-1], bounds[1:], strict=True)
+    ]
     procs = procs or os.cpu_count() or 1
     if procs == 1 or len(jobs) == 1:
         parts = [_worker(j) for j in jobs]
     else:
         import multiprocessing as mp
+
         with mp.get_context("fork").Pool(min(procs, len(jobs))) as pool:
             parts = pool.map(_worker, jobs)
     return {t: np.concatenate([p[t] for p in parts], axis=0) for t in snapshots}
@@ -223,7 +228,7 @@ def summarize(labels, freqs):
     c = Counter(labels)
     outcomes = []
     for lab, cnt in sorted(c.items(), key=lambda kv: -kv[1]):
-        idx = [i for i, l in enumerate(labels) if l == lab]
+        idx = [i for i, x in enumerate(labels) if x == lab]
         mf = freqs[idx].mean(axis=0)
         if lab == "sync":
             desc = "synchronous fixed point (all omega -> 0, phases at theta*)"
@@ -232,14 +237,23 @@ def summarize(labels, freqs):
         else:
             fr = freqs[idx[0]]
             rot = [j for j in range(N) if abs(fr[j]) > 0.05]
-            desc = (f"rotating/solitary-type state: nodes {rot} have nonzero mean frequency; "
-                    f"mean frequencies (over last {FREQ_WINDOW:g} t.u.) = {np.round(mf, 4).tolist()}")
+            desc = (
+                f"rotating/solitary-type state: nodes {rot} have nonzero mean frequency; "
+                f"mean frequencies (over last {FREQ_WINDOW:g} t.u.) = {np.round(mf, 4).tolist()}"
+            )
         p = cnt / n
-        outcomes.append(dict(label=lab, count=cnt, share=p, se=float(np.sqrt(p * (1 - p) / n)),
-                             mean_frequencies=np.round(mf, 6).tolist(),
-                             freq_min=np.round(freqs[idx].min(axis=0), 6).tolist(),
-                             freq_max=np.round(freqs[idx].max(axis=0), 6).tolist(),
-                             description=desc))
+        outcomes.append(
+            dict(
+                label=lab,
+                count=cnt,
+                share=p,
+                se=float(np.sqrt(p * (1 - p) / n)),
+                mean_frequencies=np.round(mf, 6).tolist(),
+                freq_min=np.round(freqs[idx].min(axis=0), 6).tolist(),
+                freq_max=np.round(freqs[idx].max(axis=0), 6).tolist(),
+                description=desc,
+            )
+        )
     return outcomes
 
 
@@ -248,14 +262,22 @@ def main():
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--t-end", type=float, default=1500.0)
     ap.add_argument("--n", type=int, default=N_TRIALS)
-    ap.add_argument("--convergence", action="store_true", help="also rerun with the --conv-dts step sizes")
+    ap.add_argument(
+        "--convergence", action="store_true", help="also rerun with the --conv-dts step sizes"
+    )
     ap.add_argument("--conv-dts", type=float, nargs="+", default=[0.005])
-    ap.add_argument("--conv-n", type=int, default=None, help="trials for the dt reruns (default all)")
-    ap.add_argument("--ivp-check", action="store_true", help="also check a subset with scipy DOP853")
+    ap.add_argument(
+        "--conv-n", type=int, default=None, help="trials for the dt reruns (default all)"
+    )
+    ap.add_argument(
+        "--ivp-check", action="store_true", help="also check a subset with scipy DOP853"
+    )
     ap.add_argument("--ivp-sample", type=int, default=40)
     ap.add_argument("--ivp-tol", type=float, default=1e-10)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)),
-                                                    "grid_reference.json"))
+    ap.add_argument(
+        "--out",
+        default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "grid_reference.json"),
+    )
     args = ap.parse_args()
 
     theta_star, ier, msg = find_sync()
@@ -268,7 +290,14 @@ def main():
     n_zero = int(np.sum(np.abs(ev) < 1e-9))
     others = ev[np.abs(ev) >= 1e-9]
     stable = bool(np.all(others.real < 0))
-    print("zero eigenvalues:", n_zero, " others all Re<0:", stable, " max Re(others):", others.real.max())
+    print(
+        "zero eigenvalues:",
+        n_zero,
+        " others all Re<0:",
+        stable,
+        " max Re(others):",
+        others.real.max(),
+    )
 
     rng = np.random.default_rng(seed=SEED)
     n = args.n
@@ -293,24 +322,37 @@ def main():
     print(f"main run dt={args.dt} t_end={t_end} n={n}: {wall:.1f} s")
     outcomes = summarize(labels, freqs)
     for o in outcomes:
-        print(f"  {o['label']:40s} {o['count']:5d}  share={o['share']:.4f} +- {o['se']:.4f}  {o['mean_frequencies']}")
-    n_sync = sum(l == "sync" for l in labels)
+        print(
+            f"  {o['label']:40s} {o['count']:5d}  share={o['share']:.4f} "
+            f"+- {o['se']:.4f}  {o['mean_frequencies']}"
+        )
+    n_sync = sum(x == "sync" for x in labels)
     p = n_sync / n
 
     conv = {}
     if tcheck in res:
         lab_tc = res[tcheck]["labels"]
         changed_t = [i for i in range(n) if lab_tc[i] != labels[i]]
-        sync_tc = sum(l == "sync" for l in lab_tc)
-        print(f"t={tcheck:g} vs t={t_end:g}: {len(changed_t)} labels differ; sync at t={tcheck:g}: {sync_tc}")
-        conv["t_check"] = dict(t_compare=tcheck, t_end=t_end, n_label_changes=len(changed_t),
-                               sync_count_at_t_compare=sync_tc, changed_indices=changed_t[:50],
-                               changed_detail=[dict(i=i, t_compare=lab_tc[i], t_end=labels[i]) for i in changed_t[:50]],
-                               outcomes_at_t_compare=summarize(lab_tc, res[tcheck]["freqs"]))
+        sync_tc = sum(x == "sync" for x in lab_tc)
+        print(
+            f"t={tcheck:g} vs t={t_end:g}: {len(changed_t)} labels differ; "
+            f"sync at t={tcheck:g}: {sync_tc}"
+        )
+        conv["t_check"] = dict(
+            t_compare=tcheck,
+            t_end=t_end,
+            n_label_changes=len(changed_t),
+            sync_count_at_t_compare=sync_tc,
+            changed_indices=changed_t[:50],
+            changed_detail=[
+                dict(i=i, t_compare=lab_tc[i], t_end=labels[i]) for i in changed_t[:50]
+            ],
+            outcomes_at_t_compare=summarize(lab_tc, res[tcheck]["freqs"]),
+        )
 
     # residual distances for sync trials at the end (how settled they are)
     y_end = res[t_end]["y"]
-    sm = np.array([l == "sync" for l in labels])
+    sm = np.array([x == "sync" for x in labels])
     max_om_sync = float(np.abs(y_end[sm, N:]).max()) if sm.any() else None
 
     all_labels = {args.dt: labels}
@@ -322,17 +364,29 @@ def main():
             lab2 = res2[t_end]["labels"]
             all_labels[dt2] = lab2
             changed_dt = [i for i in range(m) if lab2[i] != labels[i]]
-            print(f"dt={dt2} rerun on first {m}: {wall2:.1f} s, {len(changed_dt)} labels differ from dt={args.dt}")
+            print(
+                f"dt={dt2} rerun on first {m}: {wall2:.1f} s, "
+                f"{len(changed_dt)} labels differ from dt={args.dt}"
+            )
             for o in summarize(lab2, res2[t_end]["freqs"]):
                 print(f"    {o['label']:40s} {o['count']:5d}")
-            conv["dt_checks"].append(dict(
-                dt_compare=dt2, n_trials=m, t_end=t_end,
-                n_label_changes_vs_main=len(changed_dt), changed_indices=changed_dt[:50],
-                changed_detail=[dict(i=i, label_dt_main=labels[i], label_dt_compare=lab2[i]) for i in changed_dt[:50]],
-                sync_count=sum(l == "sync" for l in lab2),
-                sync_count_dt_main_same_trials=sum(l == "sync" for l in labels[:m]),
-                outcomes=summarize(lab2, res2[t_end]["freqs"]),
-                wall_s=wall2))
+            conv["dt_checks"].append(
+                dict(
+                    dt_compare=dt2,
+                    n_trials=m,
+                    t_end=t_end,
+                    n_label_changes_vs_main=len(changed_dt),
+                    changed_indices=changed_dt[:50],
+                    changed_detail=[
+                        dict(i=i, label_dt_main=labels[i], label_dt_compare=lab2[i])
+                        for i in changed_dt[:50]
+                    ],
+                    sync_count=sum(x == "sync" for x in lab2),
+                    sync_count_dt_main_same_trials=sum(x == "sync" for x in labels[:m]),
+                    outcomes=summarize(lab2, res2[t_end]["freqs"]),
+                    wall_s=wall2,
+                )
+            )
         dts = list(all_labels)
         pair = {}
         for ii in range(len(dts)):
@@ -351,7 +405,7 @@ def main():
         for lab_d in all_labels.values():
             sel |= {i for i in range(min(m, len(lab_d))) if lab_d[i] != labels[i]}
         cnt = Counter(labels)
-        sel |= {i for i, l in enumerate(labels) if cnt[l] < 20}
+        sel |= {i for i, x in enumerate(labels) if cnt[x] < 20}
         sel |= set(np.random.default_rng(1).choice(n, size=args.ivp_sample, replace=False).tolist())
         sel = sorted(sel)
         msel = len(sel)
@@ -362,8 +416,15 @@ def main():
             return rhs(yflat.reshape(2 * N, msel)).ravel()
 
         t0 = time.time()
-        sol = solve_ivp(f_ivp, (0.0, t_end), np.ascontiguousarray(y0[sel].T).ravel(), method="DOP853",
-                        rtol=args.ivp_tol, atol=args.ivp_tol, t_eval=t_eval)
+        sol = solve_ivp(
+            f_ivp,
+            (0.0, t_end),
+            np.ascontiguousarray(y0[sel].T).ravel(),
+            method="DOP853",
+            rtol=args.ivp_tol,
+            atol=args.ivp_tol,
+            t_eval=t_eval,
+        )
         wall_ivp = time.time() - t0
         Ys = [sol.y[:, k].reshape(2 * N, msel).T for k in range(3)]
         lab_ivp, fr_ivp, _ = classify(Ys[2], Ys[0], Ys[1], theta_star, W)
@@ -374,41 +435,72 @@ def main():
                 if i < len(lab_d):
                     row[f"rk4_dt={d_}"] = lab_d[i]
             detail.append(row)
-        agree = {f"rk4_dt={d_}": sum(lab_d[i] == lab_ivp[k] for k, i in enumerate(sel) if i < len(lab_d))
-                 for d_, lab_d in all_labels.items()}
-        print(f"DOP853 check on {msel} trials ({wall_ivp:.1f} s, status {sol.status}): agreement {agree}")
+        agree = {
+            f"rk4_dt={d_}": sum(lab_d[i] == lab_ivp[k] for k, i in enumerate(sel) if i < len(lab_d))
+            for d_, lab_d in all_labels.items()
+        }
+        print(
+            f"DOP853 check on {msel} trials ({wall_ivp:.1f} s, status {sol.status}): "
+            f"agreement {agree}"
+        )
         for row in detail:
             if any(v != row["dop853"] for kk, v in row.items() if kk.startswith("rk4")):
                 print("   disagreement:", row)
-        conv["dop853_check"] = dict(method="scipy solve_ivp DOP853 (all selected trials as one system)",
-                                    rtol=args.ivp_tol, atol=args.ivp_tol, n_trials=msel,
-                                    selection="label changes across dt + all trials of outcomes with <20 "
-                                              f"trials + random sample of {args.ivp_sample} (rng seed 1)",
-                                    agreement_counts=agree, wall_s=wall_ivp, status=int(sol.status),
-                                    detail=detail)
+        conv["dop853_check"] = dict(
+            method="scipy solve_ivp DOP853 (all selected trials as one system)",
+            rtol=args.ivp_tol,
+            atol=args.ivp_tol,
+            n_trials=msel,
+            selection="label changes across dt + all trials of outcomes with <20 "
+            f"trials + random sample of {args.ivp_sample} (rng seed 1)",
+            agreement_counts=agree,
+            wall_s=wall_ivp,
+            status=int(sol.status),
+            detail=detail,
+        )
 
     out = dict(
         description="Single-node basin stability of node 0, 4-node second-order Kuramoto grid; "
-                    "independent numpy/scipy brute-force reference (own vectorised RK4).",
-        parameters=dict(N=N, P=P.tolist(), alpha=ALPHA, K=K, edges=EDGES, adjacency=A.tolist(),
-                        perturbed_node=PERTURBED_NODE, theta_perturbation_range=list(THETA_RANGE),
-                        omega_range=list(OMEGA_RANGE),
-                        sampling="rng=np.random.default_rng(seed); dtheta=rng.uniform(-pi,pi,n); "
-                                 "omega0=rng.uniform(-10,10,n) (drawn in that order, full vectors)"),
+        "independent numpy/scipy brute-force reference (own vectorised RK4).",
+        parameters=dict(
+            N=N,
+            P=P.tolist(),
+            alpha=ALPHA,
+            K=K,
+            edges=EDGES,
+            adjacency=A.tolist(),
+            perturbed_node=PERTURBED_NODE,
+            theta_perturbation_range=list(THETA_RANGE),
+            omega_range=list(OMEGA_RANGE),
+            sampling="rng=np.random.default_rng(seed); dtheta=rng.uniform(-pi,pi,n); "
+            "omega0=rng.uniform(-10,10,n) (drawn in that order, full vectors)",
+        ),
         theta_star=theta_star.tolist(),
         theta_star_residual_max=float(resid),
         eigenvalues_at_sync=[[float(e.real), float(e.imag)] for e in ev],
         rhs_selftest_max_abs_diff=rhs_err,
         eigenvalues_note=f"{n_zero} zero eigenvalue(s) (|ev|<1e-9); all others Re<0: {stable}",
-        n=n, seed=SEED, dt=args.dt, t_end=t_end, integrator="classic RK4, fixed step",
-        sync_criterion=f"max|omega_i(t_end)| < {SYNC_OMEGA_TOL} and |wrap(theta_i-theta_0) - (theta*_i-theta*_0)| < {SYNC_PHASE_TOL}",
-        other_criterion=f"mean frequency over last {FREQ_WINDOW:g} t.u. = (theta(t_end)-theta(t_end-{FREQ_WINDOW:g}))/{FREQ_WINDOW:g}; "
-                        "'rot:' labels = mean freqs of nodes 0..3 rounded to 0.1, requires the two half-window means to agree within 1e-2; "
-                        "otherwise 'unclassified'",
-        sync_count=n_sync, sync_share=p, sync_se=float(np.sqrt(p * (1 - p) / n)),
+        n=n,
+        seed=SEED,
+        dt=args.dt,
+        t_end=t_end,
+        integrator="classic RK4, fixed step",
+        sync_criterion=(
+            f"max|omega_i(t_end)| < {SYNC_OMEGA_TOL} and "
+            f"|wrap(theta_i-theta_0) - (theta*_i-theta*_0)| < {SYNC_PHASE_TOL}"
+        ),
+        other_criterion=(
+            f"mean frequency over last {FREQ_WINDOW:g} t.u. = "
+            f"(theta(t_end)-theta(t_end-{FREQ_WINDOW:g}))/{FREQ_WINDOW:g}; "
+            "'rot:' labels = mean freqs of nodes 0..3 rounded to 0.1, requires the two "
+            "half-window means to agree within 1e-2; otherwise 'unclassified'"
+        ),
+        sync_count=n_sync,
+        sync_share=p,
+        sync_se=float(np.sqrt(p * (1 - p) / n)),
         max_abs_omega_sync_trials_at_t_end=max_om_sync,
         outcomes=outcomes,
-        n_unclassified=sum(l == "unclassified" for l in labels),
+        n_unclassified=sum(x == "unclassified" for x in labels),
         convergence=conv,
         wall_s_main=wall,
     )

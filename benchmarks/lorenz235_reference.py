@@ -26,8 +26,8 @@ Method
 * Trials still not escaped at t_end = 40000 are right-censored.
 * Convergence: the first 500 trials are rerun at dt = dt/2.
 """
+
 import json
-import sys
 import time
 
 import numpy as np
@@ -35,7 +35,7 @@ import numpy as np
 SIGMA = 10.0
 R = 23.5
 B = 8.0 / 3.0
-A = np.sqrt(B * (R - 1.0))      # C+- = (+-A, +-A, R-1)
+A = np.sqrt(B * (R - 1.0))  # C+- = (+-A, +-A, R-1)
 ZC = R - 1.0
 RADIUS = 1.0
 HOLD = 20.0
@@ -57,9 +57,11 @@ def rk4_step(x, y, z, dt):
     k3x, k3y, k3z = rhs(x + h2 * k2x, y + h2 * k2y, z + h2 * k2z)
     k4x, k4y, k4z = rhs(x + dt * k3x, y + dt * k3y, z + dt * k3z)
     h6 = dt / 6.0
-    return (x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
-            y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
-            z + h6 * (k1z + 2.0 * (k2z + k3z) + k4z))
+    return (
+        x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
+        y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
+        z + h6 * (k1z + 2.0 * (k2z + k3z) + k4z),
+    )
 
 
 def dist2_nearest(x, y, z):
@@ -75,19 +77,18 @@ def initial_conditions(n=N, seed=SEED):
     return x, y, z
 
 
-def simulate(x0, y0, z0, dt, t_end=T_END, hold=HOLD, compress_every=200,
-             verbose=True):
+def simulate(x0, y0, z0, dt, t_end=T_END, hold=HOLD, compress_every=200, verbose=True):
     n = len(x0)
     x, y, z = x0.copy(), y0.copy(), z0.copy()
     idx = np.arange(n)
     r2 = RADIUS * RADIUS
     inside = dist2_nearest(x, y, z) < r2
-    entry = np.where(inside, 0, -1).astype(np.int64)   # step of last entry
+    entry = np.where(inside, 0, -1).astype(np.int64)  # step of last entry
     T = np.full(n, np.nan)
     censored = np.zeros(n, bool)
     fx, fy, fz = np.full(n, np.nan), np.full(n, np.nan), np.full(n, np.nan)
-    n_reentries = 0          # times a trial left the ball within HOLD of entry
-    max_dwell_steps = 0      # longest stay inside the ball that ended in an exit
+    n_reentries = 0  # times a trial left the ball within HOLD of entry
+    max_dwell_steps = 0  # longest stay inside the ball that ended in an exit
     hold_steps = int(round(hold / dt))
     n_steps = int(round(t_end / dt))
     t0 = time.time()
@@ -104,8 +105,7 @@ def simulate(x0, y0, z0, dt, t_end=T_END, hold=HOLD, compress_every=200,
             left = inside & ~now_in
             if left.any():
                 n_reentries += int(left.sum())
-                max_dwell_steps = max(max_dwell_steps,
-                                      int((step - entry[left]).max()))
+                max_dwell_steps = max(max_dwell_steps, int((step - entry[left]).max()))
                 entry[left] = -1
             inside = now_in
         done = inside & (entry >= 0) & (step - entry >= hold_steps)
@@ -117,16 +117,26 @@ def simulate(x0, y0, z0, dt, t_end=T_END, hold=HOLD, compress_every=200,
             idx, x, y, z = idx[keep], x[keep], y[keep], z[keep]
             inside, entry = inside[keep], entry[keep]
         if verbose and step % 100000 == 0:
-            print(f"  dt={dt} t={step*dt:.0f} alive={len(idx)} "
-                  f"wall={time.time()-t0:.1f}s", flush=True)
+            print(
+                f"  dt={dt} t={step * dt:.0f} alive={len(idx)} wall={time.time() - t0:.1f}s",
+                flush=True,
+            )
     censored[idx] = True
-    T[idx] = step * dt       # censoring time
+    T[idx] = step * dt  # censoring time
     if verbose:
-        print(f"  dt={dt} finished at t={step*dt:.1f}, censored={len(idx)}, "
-              f"wall={time.time()-t0:.1f}s", flush=True)
-    return dict(T=T, censored=censored, final=(fx, fy, fz),
-                n_exits_within_hold=n_reentries,
-                max_dwell_before_exit=max_dwell_steps * dt, t_stop=step * dt)
+        print(
+            f"  dt={dt} finished at t={step * dt:.1f}, censored={len(idx)}, "
+            f"wall={time.time() - t0:.1f}s",
+            flush=True,
+        )
+    return dict(
+        T=T,
+        censored=censored,
+        final=(fx, fy, fz),
+        n_exits_within_hold=n_reentries,
+        max_dwell_before_exit=max_dwell_steps * dt,
+        t_stop=step * dt,
+    )
 
 
 def verify(final, dt, duration=VERIFY):
@@ -138,9 +148,12 @@ def verify(final, dt, duration=VERIFY):
     for _ in range(int(round(duration / dt))):
         x, y, z = rk4_step(x, y, z, dt)
         np.maximum(maxd2, dist2_nearest(x, y, z), out=maxd2)
-    return dict(n_checked=int(ok.sum()), n_left_ball=int((maxd2 >= r2).sum()),
-                max_distance=float(np.sqrt(maxd2.max())),
-                final_mean_distance=float(np.sqrt(dist2_nearest(x, y, z)).mean()))
+    return dict(
+        n_checked=int(ok.sum()),
+        n_left_ball=int((maxd2 >= r2).sum()),
+        max_distance=float(np.sqrt(maxd2.max())),
+        final_mean_distance=float(np.sqrt(dist2_nearest(x, y, z)).mean()),
+    )
 
 
 def stats(res):
@@ -150,8 +163,11 @@ def stats(res):
     out = {}
     out["n"] = int(n)
     out["n_censored"] = int(cens.sum())
-    q = np.percentile(T[esc], [10, 25, 50, 75, 90]) if esc.all() else \
-        np.percentile(T, [10, 25, 50, 75, 90])   # censored ones sit at the top
+    q = (
+        np.percentile(T[esc], [10, 25, 50, 75, 90])
+        if esc.all()
+        else np.percentile(T, [10, 25, 50, 75, 90])
+    )  # censored ones sit at the top
     out["quantiles_10_25_50_75_90"] = [float(v) for v in q]
     out["mean_T"] = float(T.mean())
     out["se_mean_T"] = float(T.std(ddof=1) / np.sqrt(n))
@@ -165,8 +181,7 @@ def stats(res):
     out["n_T_gt_50"] = nl
     out["mean_T_given_T_gt_50"] = float(TL.mean())
     out["se_mean_T_given_T_gt_50"] = float(TL.std(ddof=1) / np.sqrt(nl))
-    out["mean_T_given_T_gt_50_total_time_over_escapes"] = \
-        float(TL.sum() / (esc & long_).sum())
+    out["mean_T_given_T_gt_50_total_time_over_escapes"] = float(TL.sum() / (esc & long_).sum())
     ex = TL - 50.0
     out["mean_excess_T_minus_50_given_T_gt_50"] = float(ex.mean())
     out["se_mean_excess"] = float(ex.std(ddof=1) / np.sqrt(nl))
@@ -174,8 +189,10 @@ def stats(res):
     surv_t = [100, 200, 500, 1000, 2000, 4000, 5000, 10000, 20000]
     out["survivors_at"] = {str(t): int(np.sum(T > t)) for t in surv_t}
     S = out["survivors_at"]
+
     def ratio(a, b):
         return float(S[a] / S[b]) if S[b] > 0 else None
+
     out["ratio_S2000_over_S1000"] = ratio("2000", "1000")
     out["ratio_S4000_over_S2000"] = ratio("4000", "2000")
     out["ratio_S1000_over_S500"] = ratio("1000", "500")
@@ -186,7 +203,7 @@ def stats(res):
     # log-survival slope fit over the T>50 population (Kaplan-Meier-free:
     # all trials observed), fit log S(t) on t in [100, t where S>=20]
     ts = np.sort(TL)
-    Ssurv = nl - np.arange(nl)          # survivors just before each escape
+    Ssurv = nl - np.arange(nl)  # survivors just before each escape
     m = (ts > 100.0) & (Ssurv >= 20)
     if m.sum() > 10:
         slope, icpt = np.polyfit(ts[m], np.log(Ssurv[m]), 1)
@@ -197,8 +214,7 @@ def stats(res):
     e = np.sort(ex)
     F = 1.0 - np.exp(-e / tau)
     i = np.arange(1, nl + 1)
-    out["ks_D_excess_vs_exponential"] = float(
-        max(np.max(i / nl - F), np.max(F - (i - 1) / nl)))
+    out["ks_D_excess_vs_exponential"] = float(max(np.max(i / nl - F), np.max(F - (i - 1) / nl)))
     out["ks_D_5pct_critical_approx"] = float(1.36 / np.sqrt(nl))
     # asymptotic escape rate: exponential MLE of the excess beyond t0
     out["tail_exponential_fits"] = {}
@@ -214,9 +230,13 @@ def stats(res):
         i = np.arange(1, k + 1)
         D = float(max(np.max(i / k - F), np.max(F - (i - 1) / k)))
         out["tail_exponential_fits"][str(int(t0))] = dict(
-            n=k, tau=float(tau_t), se_tau=float(tau_t / np.sqrt(k)),
-            cv=float(ext.std(ddof=1) / ext.mean()), ks_D=D,
-            ks_D_5pct_critical_approx=float(1.36 / np.sqrt(k)))
+            n=k,
+            tau=float(tau_t),
+            se_tau=float(tau_t / np.sqrt(k)),
+            cv=float(ext.std(ddof=1) / ext.mean()),
+            ks_D=D,
+            ks_D_5pct_critical_approx=float(1.36 / np.sqrt(k)),
+        )
     return out
 
 
@@ -240,8 +260,7 @@ def main():
     s_half["n_exits_within_hold"] = res2["n_exits_within_hold"]
     s_half["max_dwell_before_exit"] = res2["max_dwell_before_exit"]
     s_half["verification_100tu"] = v_half
-    s_first500 = stats(dict(T=res["T"][:N_CONV],
-                            censored=res["censored"][:N_CONV]))
+    s_first500 = stats(dict(T=res["T"][:N_CONV], censored=res["censored"][:N_CONV]))
     dT = res2["T"] - res["T"][:N_CONV]
     comp = dict(
         n_identical_within_0p1=int(np.sum(np.abs(dT) < 0.1)),
@@ -249,26 +268,31 @@ def main():
         frac_T_lt_50_dt01=float(np.mean(res["T"][:N_CONV] < 50)),
         frac_T_lt_50_dt005=float(np.mean(res2["T"] < 50)),
     )
-    print(json.dumps(dict(half=s_half, first500_dt01=s_first500, comp=comp),
-                     indent=1), flush=True)
+    print(json.dumps(dict(half=s_half, first500_dt01=s_first500, comp=comp), indent=1), flush=True)
 
     out = dict(
         description="Brute-force reference: transient-chaos lifetime, Lorenz "
-                    "r=23.5 (chaotic saddle below crisis r_c~24.06)",
+        "r=23.5 (chaotic saddle below crisis r_c~24.06)",
         system=dict(sigma=SIGMA, r=R, b=B, C_plus=[A, A, ZC], C_minus=[-A, -A, ZC]),
         method=dict(
             integrator="classic RK4, fixed step, vectorised over trials (numpy)",
-            dt=dt, dt_convergence=dt / 2, t_end=T_END,
+            dt=dt,
+            dt_convergence=dt / 2,
+            t_end=T_END,
             initial_conditions="numpy.random.default_rng(seed=235); x=uniform(-20,20,n), "
-                               "y=uniform(-20,20,n), z=uniform(0,40,n) drawn in that order",
-            seed=SEED, n=N, n_convergence=N_CONV,
+            "y=uniform(-20,20,n), z=uniform(0,40,n) drawn in that order",
+            seed=SEED,
+            n=N,
+            n_convergence=N_CONV,
             escape_definition="T = last outside->inside entry time (step*dt) into the "
-                              "ball |state - C+-| < 1.0 after which the trial stays "
-                              "inside; confirmed once inside continuously for HOLD "
-                              "time units, then verified by integrating VERIFY more",
-            ball_radius=RADIUS, hold=HOLD, verify=VERIFY,
+            "ball |state - C+-| < 1.0 after which the trial stays "
+            "inside; confirmed once inside continuously for HOLD "
+            "time units, then verified by integrating VERIFY more",
+            ball_radius=RADIUS,
+            hold=HOLD,
+            verify=VERIFY,
             censoring="trials not escaped at t_end get T=t_end; mean "
-                      "also given as total time / number of escapes",
+            "also given as total time / number of escapes",
         ),
         main_dt_0p01=s_main,
         first500_dt_0p01=s_first500,

@@ -20,6 +20,7 @@ Usage:
     python lorenz239_reference.py part conv  # only the 500-trial dt=0.005 run (npz)
     python lorenz239_reference.py combine    # combine the two npz parts -> JSON
 """
+
 import json
 import sys
 import time
@@ -62,9 +63,11 @@ def rk4_step(x, y, z, h):
     k3x, k3y, k3z = rhs(x + hh * k2x, y + hh * k2y, z + hh * k2z)
     k4x, k4y, k4z = rhs(x + h * k3x, y + h * k3y, z + h * k3z)
     h6 = h / 6.0
-    return (x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
-            y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
-            z + h6 * (k1z + 2.0 * (k2z + k3z) + k4z))
+    return (
+        x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
+        y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
+        z + h6 * (k1z + 2.0 * (k2z + k3z) + k4z),
+    )
 
 
 def ball_state(x, y, z):
@@ -141,22 +144,36 @@ def run(x, y, z, dt, t_max=T_MAX, label="", n_keep_states=20, verbose=True):
                 esc_fp[gi] = entry_fp[conf]
                 for k in np.nonzero(conf)[0]:
                     if len(conf_state) < n_keep_states:
-                        conf_state[int(idx[k])] = (float(x[k]), float(y[k]), float(z[k]),
-                                                   int(entry_fp[k]), step)
+                        conf_state[int(idx[k])] = (
+                            float(x[k]),
+                            float(y[k]),
+                            float(z[k]),
+                            int(entry_fp[k]),
+                            step,
+                        )
             if drop.any():
                 keep = ~drop
                 idx, x, y, z = idx[keep], x[keep], y[keep], z[keep]
                 inside, entry_step, entry_fp = inside[keep], entry_step[keep], entry_fp[keep]
             if verbose and (step - last_report) * dt >= 1000.0:
                 last_report = step
-                print(f"[{label}] t={step*dt:8.1f} active={idx.size:5d} "
-                      f"wall={time.time()-t_wall:7.1f}s", flush=True)
+                print(
+                    f"[{label}] t={step * dt:8.1f} active={idx.size:5d} "
+                    f"wall={time.time() - t_wall:7.1f}s",
+                    flush=True,
+                )
     esc_t = np.where(esc_step >= 0, esc_step * dt, np.nan)
-    return dict(esc_t=esc_t, esc_fp=esc_fp, n_exits=n_exits,
-                n_trials_with_exit=int(trials_with_exit.sum()),
-                max_dwell_before_exit=max_dwell_before_exit,
-                exit_dwells=np.array(exit_dwells), conf_state=conf_state,
-                wall_s=time.time() - t_wall, last_step=step)
+    return dict(
+        esc_t=esc_t,
+        esc_fp=esc_fp,
+        n_exits=n_exits,
+        n_trials_with_exit=int(trials_with_exit.sum()),
+        max_dwell_before_exit=max_dwell_before_exit,
+        exit_dwells=np.array(exit_dwells),
+        conf_state=conf_state,
+        wall_s=time.time() - t_wall,
+        last_step=step,
+    )
 
 
 def long_time_check(conf_state, dt, t_extra=1000.0):
@@ -174,10 +191,14 @@ def long_time_check(conf_state, dt, t_extra=1000.0):
         x, y, z = rk4_step(x, y, z, dt)
         d = np.sqrt((x - c[0]) ** 2 + (y - c[1]) ** 2 + (z - c[2]) ** 2)
         maxd = np.maximum(maxd, d)
-    return dict(n_checked=len(keys), t_extra=t_extra,
-                max_distance_during=float(maxd.max()),
-                final_distance_max=float(d.max()), final_distance_median=float(np.median(d)),
-                all_stayed_inside=bool((maxd < R_BALL).all()))
+    return dict(
+        n_checked=len(keys),
+        t_extra=t_extra,
+        max_distance_during=float(maxd.max()),
+        final_distance_max=float(d.max()),
+        final_distance_median=float(np.median(d)),
+        all_stayed_inside=bool((maxd < R_BALL).all()),
+    )
 
 
 def stats(esc_t, t_max=T_MAX, t0=T0_TAIL):
@@ -201,8 +222,10 @@ def stats(esc_t, t_max=T_MAX, t0=T0_TAIL):
     out["min_escape_time"] = float(Te.min()) if Te.size else None
     out["max_escape_time"] = float(Te.max()) if Te.size else None
     # still on the chaotic set at t: not escaped by t (censored trials count at t <= t_max)
-    out["survivors_at"] = {f"{t:g}": int(((escaped & (esc_t > t)) | (~escaped & (t <= t_max))).sum())
-                           for t in SURV_TIMES}
+    out["survivors_at"] = {
+        f"{t:g}": int(((escaped & (esc_t > t)) | (~escaped & (t <= t_max))).sum())
+        for t in SURV_TIMES
+    }
     # restricted mean E[min(T, t_max)] (well defined under censoring) and its SE
     out["restricted_mean_min_T_tmax"] = float(T_obs.mean())
     out["restricted_mean_min_T_tmax_se"] = float(T_obs.std(ddof=1) / np.sqrt(n))
@@ -212,35 +235,52 @@ def stats(esc_t, t_max=T_MAX, t0=T0_TAIL):
     exposure = float((T_obs[sel] - t0).sum())
     n_ev = int((sel & escaped).sum())
     tau = exposure / n_ev if n_ev else None
-    out["tail"] = dict(t0=t0, n_beyond_t0=int(sel.sum()), n_escapes_beyond_t0=n_ev,
-                       total_time_after_t0=exposure, tau_mle=tau,
-                       tau_se=(tau / np.sqrt(n_ev)) if n_ev else None)
+    out["tail"] = dict(
+        t0=t0,
+        n_beyond_t0=int(sel.sum()),
+        n_escapes_beyond_t0=n_ev,
+        total_time_after_t0=exposure,
+        tau_mle=tau,
+        tau_se=(tau / np.sqrt(n_ev)) if n_ev else None,
+    )
     # model-based mean escape time: empirical part up to t0 + exponential tail beyond t0
     #   E[T] = E[min(T, t0)] + S(t0) * tau ;  SE ~ S(t0) * tau_se (tail term dominates)
     if n_ev:
         s_t0 = float(sel.mean())
         out["mean_escape_time_model"] = dict(
-            t0=t0, E_min_T_t0=float(np.minimum(T_obs, t0).mean()), S_t0=s_t0,
+            t0=t0,
+            E_min_T_t0=float(np.minimum(T_obs, t0).mean()),
+            S_t0=s_t0,
             mean=float(np.minimum(T_obs, t0).mean() + s_t0 * tau),
-            se=float(np.hypot(s_t0 * tau / np.sqrt(n_ev), tau * np.sqrt(s_t0 * (1 - s_t0) / n))))
+            se=float(np.hypot(s_t0 * tau / np.sqrt(n_ev), tau * np.sqrt(s_t0 * (1 - s_t0) / n))),
+        )
     # tail fits from other t0 as a consistency check of exponentiality
     chk = {}
     for t0c in (300.0, 500.0, 1000.0, 2000.0, 5000.0):
         sel2 = T_obs > t0c
         n2 = int((sel2 & escaped).sum())
         e2 = float((T_obs[sel2] - t0c).sum())
-        chk[f"{t0c:g}"] = dict(n_beyond=int(sel2.sum()), n_escapes=n2,
-                               tau_mle=e2 / n2 if n2 else None,
-                               tau_se=(e2 / n2 / np.sqrt(n2)) if n2 else None)
+        chk[f"{t0c:g}"] = dict(
+            n_beyond=int(sel2.sum()),
+            n_escapes=n2,
+            tau_mle=e2 / n2 if n2 else None,
+            tau_se=(e2 / n2 / np.sqrt(n2)) if n2 else None,
+        )
     out["tail_other_t0_check"] = chk
     # escape rate in windows (escapes per unit exposure), piecewise-exponential
     edges = [0, 50, 100, 300, 1000, 2000, 5000, 10000, 20000]
     win = []
-    for a, b in zip(edges[:-1], edges[1:]):
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
         expo = float(np.clip(T_obs - a, 0, b - a).sum())
         nev = int((escaped & (esc_t > a) & (esc_t <= b)).sum())
-        win.append(dict(window=[a, b], n_escapes=nev, exposure=expo,
-                        inverse_rate=(expo / nev) if nev else None))
+        win.append(
+            dict(
+                window=[a, b],
+                n_escapes=nev,
+                exposure=expo,
+                inverse_rate=(expo / nev) if nev else None,
+            )
+        )
     out["escape_rate_windows"] = win
     return out
 
@@ -253,12 +293,21 @@ def do_part(which):
         res = run(x[:N_CONV], y[:N_CONV], z[:N_CONV], DT_CONV, label="conv dt=0.005")
     dt = DT if which == "main" else DT_CONV
     ltc = long_time_check(res["conf_state"], dt)
-    np.savez(f"{HERE}/part_{which}.npz", esc_t=res["esc_t"], esc_fp=res["esc_fp"],
-             exit_dwells=res["exit_dwells"],
-             meta=json.dumps(dict(n_exits=res["n_exits"],
-                                  n_trials_with_exit=res["n_trials_with_exit"],
-                                  max_dwell_before_exit=res["max_dwell_before_exit"],
-                                  wall_s=res["wall_s"], long_time_check=ltc)))
+    np.savez(
+        f"{HERE}/part_{which}.npz",
+        esc_t=res["esc_t"],
+        esc_fp=res["esc_fp"],
+        exit_dwells=res["exit_dwells"],
+        meta=json.dumps(
+            dict(
+                n_exits=res["n_exits"],
+                n_trials_with_exit=res["n_trials_with_exit"],
+                max_dwell_before_exit=res["max_dwell_before_exit"],
+                wall_s=res["wall_s"],
+                long_time_check=ltc,
+            )
+        ),
+    )
     print(f"[{which}] done in {res['wall_s']:.1f}s", flush=True)
 
 
@@ -267,17 +316,22 @@ def combine():
         system="Lorenz: x'=10(y-x), y'=x(r-z)-y, z'=xy-(8/3)z",
         params=dict(sigma=SIGMA, r=R, b=B),
         fixed_points=dict(C_plus=CP.tolist(), C_minus=CM.tolist()),
-        method=("vectorised classic RK4 (numpy), fixed step; escape time = time of the last "
-                "entry into the Euclidean ball of radius 1.0 around C+ or C- "
-                "(sampled at every step); escape declared once inside continuously for "
-                f"{T_CONFIRM} time units; escaped trials dropped; trials not inside their final "
-                f"stay by t_max={T_MAX} are censored at t_max"),
-        seed=SEED, rng="numpy.random.default_rng(seed=239); x,y,z drawn in that order, "
-                       "each as rng.uniform(lo,hi,n)",
+        method=(
+            "vectorised classic RK4 (numpy), fixed step; escape time = time of the last "
+            "entry into the Euclidean ball of radius 1.0 around C+ or C- "
+            "(sampled at every step); escape declared once inside continuously for "
+            f"{T_CONFIRM} time units; escaped trials dropped; trials not inside their final "
+            f"stay by t_max={T_MAX} are censored at t_max"
+        ),
+        seed=SEED,
+        rng="numpy.random.default_rng(seed=239); x,y,z drawn in that order, "
+        "each as rng.uniform(lo,hi,n)",
         ic_box=dict(x=[-20, 20], y=[-20, 20], z=[0, 40]),
-        ball_radius=R_BALL, confirm_time=T_CONFIRM, t_max=T_MAX,
+        ball_radius=R_BALL,
+        confirm_time=T_CONFIRM,
+        t_max=T_MAX,
     )
-    for which, dt, n in (("main", DT, N), ("conv", DT_CONV, N_CONV)):
+    for which, dt, _n in (("main", DT, N), ("conv", DT_CONV, N_CONV)):
         d = np.load(f"{HERE}/part_{which}.npz")
         meta = json.loads(str(d["meta"]))
         esc_t, esc_fp = d["esc_t"], d["esc_fp"]
@@ -291,9 +345,12 @@ def combine():
             n_trials_with_an_exit=meta["n_trials_with_exit"],
             max_dwell_inside_before_an_exit=meta["max_dwell_before_exit"],
             exit_dwell_quantiles_50_99=(np.quantile(ed, [0.5, 0.99]).tolist() if ed.size else None),
-            note=("every escaped trial stayed inside continuously for >= confirm_time; "
-                  "dwells before exits are the short chaotic visits/passes through the ball"),
-            long_time_check_after_confirmation=meta["long_time_check"])
+            note=(
+                "every escaped trial stayed inside continuously for >= confirm_time; "
+                "dwells before exits are the short chaotic visits/passes through the ball"
+            ),
+            long_time_check_after_confirmation=meta["long_time_check"],
+        )
         s["wall_s"] = meta["wall_s"]
         key = "main_n2000_dt0.01" if which == "main" else "convergence_first500_dt0.005"
         out[key] = s
@@ -301,22 +358,30 @@ def combine():
     d = np.load(f"{HERE}/part_main.npz")
     s500 = stats(d["esc_t"][:N_CONV])
     out["convergence_first500_dt0.01"] = dict(
-        mean_escape_time=s500["mean_escape_time"], mean_escape_time_se=s500["mean_escape_time_se"],
+        mean_escape_time=s500["mean_escape_time"],
+        mean_escape_time_se=s500["mean_escape_time_se"],
         restricted_mean_min_T_tmax=s500["restricted_mean_min_T_tmax"],
         restricted_mean_min_T_tmax_se=s500["restricted_mean_min_T_tmax_se"],
         mean_escape_time_model=s500.get("mean_escape_time_model"),
-        n_escaped=s500["n_escaped"], n_censored=s500["n_censored"],
+        n_escaped=s500["n_escaped"],
+        n_censored=s500["n_censored"],
         tail_other_t0_check=s500["tail_other_t0_check"],
-        quantiles=s500["quantiles"], tail=s500["tail"], survivors_at=s500["survivors_at"],
-        fraction_escape_before_50=s500["fraction_escape_before_50"])
+        quantiles=s500["quantiles"],
+        tail=s500["tail"],
+        survivors_at=s500["survivors_at"],
+        fraction_escape_before_50=s500["fraction_escape_before_50"],
+    )
     dc = np.load(f"{HERE}/part_conv.npz")
     a, b = d["esc_t"][:N_CONV], dc["esc_t"]
     both = ~np.isnan(a) & ~np.isnan(b)
     out["convergence_paired"] = dict(
         n_same_escape_time_within_1=int((np.abs(a - b)[both] < 1.0).sum()),
         n_same_fixed_point=int((d["esc_fp"][:N_CONV] == dc["esc_fp"]).sum()),
-        note=("individual trajectories decorrelate after a few Lyapunov times, so only "
-              "short transients agree trial by trial; the mean is a statistical quantity"))
+        note=(
+            "individual trajectories decorrelate after a few Lyapunov times, so only "
+            "short transients agree trial by trial; the mean is a statistical quantity"
+        ),
+    )
     with open(f"{HERE}/lorenz239_reference.json", "w") as f:
         json.dump(out, f, indent=2)
     print(json.dumps(out, indent=2))
@@ -330,6 +395,7 @@ if __name__ == "__main__":
     else:
         # run the two integrations in parallel (2 cores), then combine
         import subprocess
+
         procs = [subprocess.Popen([sys.executable, __file__, "part", w]) for w in ("main", "conv")]
         rcs = [p.wait() for p in procs]
         if any(rcs):
