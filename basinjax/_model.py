@@ -282,34 +282,26 @@ def _symmetry_spec(symmetry, names, angles):
 
 
 def _feature_count(features: Callable, dim: int, args) -> int:
-    """Trace `features` once abstractly: it must return a 1-D array of floats."""
-    y = jax.ShapeDtypeStruct((dim,), np.float64)
-    try:
-        out = jax.eval_shape(lambda y: features(y, args), y)
-    except Exception as e:  # the user's function failed to trace: say so plainly
-        raise ValueError(
-            f"`features` failed when called as features(y, args) with y of shape ({dim},): "
-            f"{type(e).__name__}: {e}"
-        ) from e
-    if getattr(out, "ndim", None) != 1 or not out.shape[0]:
-        raise ValueError(
-            f"`features` must return a non-empty 1-D array; got shape {getattr(out, 'shape', out)}."
-        )
-    return int(out.shape[0])
+    """Trace `features` once abstractly: it must return a non-empty 1-D array."""
+    return _traced_length(features, "features", dim, args, "a non-empty 1-D array", empty=False)
 
 
 def _count_surfaces(events: Callable, dim: int, args) -> int:
     """Trace `events` once abstractly: how many surfaces it returns (a 1-D array)."""
+    return _traced_length(events, "events", dim, args, "a 1-D array of surfaces", empty=True)
+
+
+def _traced_length(fn: Callable, name: str, dim: int, args, what: str, *, empty: bool) -> int:
+    """The length of the 1-D array `fn(y, args)` returns, traced abstractly; a clear
+    error naming `name` where it fails or returns anything else."""
     y = jax.ShapeDtypeStruct((dim,), np.float64)
     try:
-        out = jax.eval_shape(lambda y: events(y, args), y)
+        out = jax.eval_shape(lambda y: fn(y, args), y)
     except Exception as e:  # the user's function failed to trace: say so plainly
         raise ValueError(
-            f"`events` failed when called as events(y, args) with y of shape ({dim},): "
+            f"`{name}` failed when called as {name}(y, args) with y of shape ({dim},): "
             f"{type(e).__name__}: {e}"
         ) from e
-    if getattr(out, "ndim", None) != 1:
-        raise ValueError(
-            f"`events` must return a 1-D array of surfaces; got shape {getattr(out, 'shape', out)}."
-        )
+    if getattr(out, "ndim", None) != 1 or not (empty or out.shape[0]):
+        raise ValueError(f"`{name}` must return {what}; got shape {getattr(out, 'shape', out)}.")
     return int(out.shape[0])
