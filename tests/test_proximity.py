@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 import basinjax as bj
-from basinjax._run import diagnose
+from basinjax._run import probes
 from basinjax._status import Status
 
 from .systems import LORENZ_RANGES, lorenz
@@ -54,6 +54,6 @@ def test_proximity_checks_itself_and_refuses_where_trials_near_the_set_leave_it(
     y0 = np.stack([res[a].values[unresolved] for a in ("x", "y", "z")], axis=1)
     s = model.settings.replace(max_blocks=4 * BUDGET, proximity=False, linear_stability=False)
     with jax.enable_x64(True):
-        out = diagnose._probe(model, s, np.ascontiguousarray(y0))
+        out = probes.run(model, s, y0)
     kinds = [str(out.descs[k]["kind"]) for k in out.label[out.status == Status.SETTLED]]
     assert "fixed_point" in kinds

@@ -47,12 +47,19 @@ class Layout(eqx.Module):
         return Layout(model.dim, angles, plain, forced, model.n_events, model.shifts or ())
 
     @property
+    def positions(self) -> tuple[int, ...]:
+        """Where each state coordinate starts in the embedded state (an angle takes two
+        places, its cos and its sin)."""
+        out, pos = [], 0
+        for i in range(self.dim):
+            out.append(pos)
+            pos += 2 if i in self.angles else 1
+        return tuple(out)
+
+    @property
     def angle_embedding(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
         """Where each angle's cos and sin sit in the embedded state (`angles` order)."""
-        pos, where = 0, {}
-        for i in range(self.dim):
-            where[i] = pos
-            pos += 2 if i in self.angles else 1
+        where = self.positions
         return tuple(where[i] for i in self.angles), tuple(where[i] + 1 for i in self.angles)
 
     def embed(self, y: Float[Array, " state"]) -> Float[Array, " embed"]:

@@ -169,14 +169,11 @@ def quotient_embedded(lay, end):
     """Embedded end states (window, embed) relative to each group's first member:
     angles rotated back by its angle (cos, sin of the difference), other coordinates
     less its value. Invariant under the group's shifts."""
-    c_idx, s_idx = lay.angle_embedding
-    where_c = dict(zip(lay.angles, c_idx, strict=True))
-    where_s = dict(zip(lay.angles, s_idx, strict=True))
-    pos = _plain_positions(lay)
+    pos = lay.positions  # an angle's cos at pos[i], its sin at pos[i] + 1
     for g in lay.shifts:
         if g[0] in lay.angles:
-            c = jnp.array([where_c[i] for i in g])
-            s = jnp.array([where_s[i] for i in g])
+            c = jnp.array([pos[i] for i in g])
+            s = c + 1
             cr, sr = end[:, c[:1]], end[:, s[:1]]
             cos = end[:, c] * cr + end[:, s] * sr
             sin = end[:, s] * cr - end[:, c] * sr
@@ -185,18 +182,6 @@ def quotient_embedded(lay, end):
             p = jnp.array([pos[i] for i in g])
             end = end.at[:, p].add(-end[:, p[:1]])
     return end
-
-
-def _plain_positions(lay) -> dict[int, int]:
-    """Where each non-angle coordinate sits in the embedded state."""
-    pos, out = 0, {}
-    for i in range(lay.dim):
-        if i in lay.angles:
-            pos += 2
-        else:
-            out[i] = pos
-            pos += 1
-    return out
 
 
 def family_dimension(groups, direction=None) -> int:

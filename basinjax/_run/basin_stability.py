@@ -195,9 +195,7 @@ def basin_stability(
     finally:
         if opened is not None:
             opened.close()
-    out, refused = proximity.assign(model, s, out)
-    out, checked = recheck(model, s, featurize(model, s, out), n)
-    return results.build(model, s, out, _explained(model, s, out, n, attrs, checked + refused))
+    return results.build(model, s, *_after_run(model, s, out, n, attrs))
 
 
 def _checked(model, ranges, n, seed, keep_trials, precision, *, parallel: bool):
@@ -219,6 +217,15 @@ def _checked(model, ranges, n, seed, keep_trials, precision, *, parallel: bool):
         if parallel:
             raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
     return low, high, n, seed, precision
+
+
+def _after_run(model, s, out, n: int, attrs: dict):
+    """(outcome, attrs) once the run is done: unconverged trials placed by proximity,
+    trials regrouped by the model's features, irregular verdicts rechecked, and the
+    hints of all of it and of the diagnosis."""
+    out, refused = proximity.assign(model, s, out)
+    out, checked = recheck(model, s, featurize(model, s, out), n)
+    return out, _explained(model, s, out, n, attrs, checked + refused)
 
 
 def _explained(model, s, out, n: int, attrs: dict, checked=()) -> dict:
@@ -264,7 +271,4 @@ def _until_precise(model, s, initial, n_max, attrs, *, target: float, progress, 
             f"interval's half-width is {reached:.3g} at n={n:,} (attrs['precision_reached']); "
             "raise n."
         )
-    out, refused = proximity.assign(model, s, out)
-    out, checked = recheck(model, s, featurize(model, s, out), n)
-    attrs = _explained(model, s, out, n, attrs, checked + refused)
-    return results.build(model, s, out, attrs, confidence=level)
+    return results.build(model, s, *_after_run(model, s, out, n, attrs), confidence=level)

@@ -77,15 +77,15 @@ class Collector:
     """
 
     def __init__(
-        self, s, n, shapes: Features, batch: int, *, keep_trials: bool = True, angles=None,
-        keep_finals: bool = False,
+        self, s, n, shapes: Features, batch: int, *, keep_trials: bool = True,
+        angles: tuple[int, ...] = (), keep_finals: bool = False,
     ):  # fmt: skip
         dtype = shapes.value.dtype
         self.shapes = shapes  # one trial's `Features`, as the engine makes them
         self.table = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.spill = (record.blank(shapes, (s.max_attractors,)), np.zeros((), np.int32))
         self.tol = tuple(np.asarray(v, dtype) for v in (s.cluster_tol, s.stat_z, s.settle_tol))
-        self.angles = tuple(int(i) for i in np.flatnonzero(angles)) if angles is not None else ()
+        self.angles = tuple(angles)  # the model's angles: compared on the circle
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None

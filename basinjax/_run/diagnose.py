@@ -15,41 +15,12 @@ attribute and a line under its table.
 import numpy as np
 
 from .. import defaults
-from .._identify.attractor import Kind
 from .._identify.outcome import Outcome
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
-from . import driver
+from . import probes
 from .finish import full_table_advice
-
-
-def _finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
-    if model.period is not None:
-        value = 4 * s.steps_per_period
-        return "steps_per_period", value, s.replace(steps_per_period=value)
-    value = s.dt / 4
-    return "dt", value, s.replace(dt=value)
-
-
-_REGULAR = (Kind.FIXED_POINT, Kind.PERIODIC, Kind.ROTATION, Kind.LIMIT_CYCLE)
-
-
-def _probe(model: ODEModel, s: Settings, y0: np.ndarray) -> Outcome:
-    probe = s.replace(linear_stability=False, workers=1)
-    return driver.run(model, probe, lambda idx: y0[idx], len(y0), progress=False)
-
-
-def _settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
-    out = _probe(model, s, y0)
-    return int(np.sum(out.status == Status.SETTLED)) + out.overflow  # settled, room or not
-
-
-def _regular_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
-    """Trials of `y0` that settle on a regular (periodic, at rest, rotating) attractor."""
-    out = _probe(model, s, y0)
-    regular = np.array([d is not None and d["kind"] in _REGULAR for d in out.descs])
-    return int(np.sum((out.status == Status.SETTLED) & regular[out.label]))
 
 
 def explain(model: ODEModel, s: Settings, out: Outcome, n: int) -> str | None:
@@ -68,7 +39,7 @@ def explain(model: ODEModel, s: Settings, out: Outcome, n: int) -> str | None:
     if unresolved > defaults.FAILED_SHARE * n:
         parts.append(_unresolved(model, s, out, n, unresolved))
     if diverged > defaults.FAILED_SHARE * n:
-        name, value, _ = _finer(model, s)
+        name, value, _ = probes.finer(model, s)
         parts.append(
             f"{diverged / n:.0%} of trials ({diverged} of {n}) diverged (a state beyond "
             f"divergence_bound={s.divergence_bound:g}, or not finite): the model may be "
@@ -88,10 +59,10 @@ def _unresolved(model, s, out, n: int, unresolved: int) -> str:
     which = np.flatnonzero((out.status == Status.UNRESOLVED) & ~no_room)
     which = which[: defaults.PROBE_TRIALS]
     y0 = np.ascontiguousarray(out.initial[which])
-    name, value, finer = _finer(model, s)
+    name, value, finer = probes.finer(model, s)
     longer = 3 * s.max_blocks
-    by_step = _settled_count(model, finer, y0)
-    by_time = _settled_count(model, s.replace(max_blocks=longer), y0)
+    by_step = probes.settled_count(model, finer, y0)
+    by_time = probes.settled_count(model, s.replace(max_blocks=longer), y0)
     m = len(y0)
     probe = (
         f" Of {m} of them run again, {by_step} settle with a 4x finer step ({name}={value:g})"

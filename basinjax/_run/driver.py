@@ -115,9 +115,8 @@ def run(
     job = job_for(model, s, initial, n, len(devices))
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
     shapes = engine.trial_feature_shapes(model, job.engine, job.dtype)
-    angles = np.isin(np.arange(model.dim), model.angle_index)
     collect = Collector(
-        s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials, angles=angles,
+        s, n, shapes, batch=2 * job.lanes, keep_trials=keep_trials, angles=model.angle_index,
         keep_finals=model.features is not None,
     )  # fmt: skip
     if store is not None:

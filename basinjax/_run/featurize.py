@@ -60,10 +60,11 @@ def featurize(model: ODEModel, s: Settings, out: Outcome) -> Outcome:
     mean = values.mean(axis=1)
     err = values.std(axis=1, ddof=1) / np.sqrt(values.shape[1])
     group = _groups(mean, err, s.stat_z, s.settle_tol)
-    firsts = [on[np.flatnonzero(group == g)[0]] for g in range(group.max() + 1)]
+    first = np.unique(group, return_index=True)[1]  # each group's template, by position
+    firsts = on[first]
     descs = [
-        out.descs[out.label[t]].replace(user_features=[float(v) for v in mean[on == t][0]])
-        for t in firsts
+        out.descs[out.label[t]].replace(user_features=mean[i].tolist())
+        for i, t in zip(first, firsts, strict=True)
     ]
     names, index = naming.name_table(model, descs)
     label = np.where(out.label >= n_att, out.label - n_att + len(names), 0)

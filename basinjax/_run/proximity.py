@@ -36,6 +36,7 @@ from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
+from . import probes
 from .follow import block_ends
 
 
@@ -101,21 +102,16 @@ def _checked(model, s, y0, cloud) -> str | None:
     settles elsewhere (on a regular attractor, or an irregular one whose trial is not
     in the cloud), trials near the set can still leave it (a chaotic transient beside
     the attractor) and proximity is refused: the reason, or None."""
-    from .diagnose import _REGULAR, _probe
-
-    y0 = np.ascontiguousarray(y0[: defaults.PROBE_TRIALS])
-    longer = s.replace(
-        max_blocks=PROXIMITY_BUDGET * s.max_blocks, proximity=False, linear_stability=False,
-        workers=1,
-    )  # fmt: skip
-    probe = _probe(model, longer, y0)
+    y0 = y0[: defaults.PROBE_TRIALS]
+    longer = s.replace(max_blocks=PROXIMITY_BUDGET * s.max_blocks)
+    probe = probes.run(model, longer, y0)
     settled = probe.status == Status.SETTLED
     elsewhere = np.zeros(len(probe.names), bool)
     lay = Layout.of(model)
     for j, d in enumerate(probe.descs):
         if d is not None:  # the cloud is embedded: so is the probe entry's state
             state = np.asarray(lay.embed(jnp.asarray(probe.representative[j])))
-            elsewhere[j] = d["kind"] in _REGULAR or not _within(cloud, state[None, None])[0]
+            elsewhere[j] = d["kind"] in probes.REGULAR or not _within(cloud, state[None, None])[0]
     # A probe that settled elsewhere, or diverged, left the set.
     left = int(np.sum(settled & elsewhere[probe.label]))
     left += int(np.sum(probe.status == Status.DIVERGED))

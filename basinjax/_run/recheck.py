@@ -37,7 +37,7 @@ from .._identify.outcome import Outcome
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
-from . import diagnose
+from . import probes
 
 
 def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome, list[str]]:
@@ -49,8 +49,8 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
         if d is None:
             continue
         members = np.flatnonzero((out.label == k) & (out.status == Status.SETTLED))
-        probes = members[: defaults.PROBE_TRIALS]
-        y0 = np.ascontiguousarray(out.initial[probes])
+        chosen = members[: defaults.PROBE_TRIALS]
+        y0 = out.initial[chosen]
         if d.kind == Kind.IRREGULAR and d.kind_note and s.diagnose:
             if len(members) > defaults.FAILED_SHARE * n:
                 hints.append(_impossible(model, s, out.names[k], d, len(members) / n, y0))
@@ -59,7 +59,7 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
             continue
         d, hint = _step(model, s, out.names[k], d, y0)
         if hint is None and d.kind == Kind.CHAOTIC:
-            d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[probes])
+            d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[chosen])
         descs[k] = d
         # The entry says what the check found; the hint (a warning) only where it matters.
         hints += [hint] if hint and len(members) > defaults.FAILED_SHARE * n else []
@@ -70,8 +70,8 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
 def _impossible(model, s, name: str, d: Attractor, share: float, y0) -> str:
     """The hint for trials on an entry whose kind is impossible for the model (its
     `kind_note`, from `_linear.kinds`), once a 4x finer step has been tried on them."""
-    setting, value, finer = diagnose._finer(model, s)
-    fixed, m = diagnose._regular_count(model, finer, y0), len(y0)
+    setting, value, finer = probes.finer(model, s)
+    fixed, m = probes.regular_count(model, finer, y0), len(y0)
     head = (
         f"{share:.0%} of trials are on {name}, reported irregular: {d.kind_note}. Of {m} of "
         f"them run again with a 4x finer step ({setting}={value:g}), {fixed} settle on a "
@@ -83,8 +83,8 @@ def _impossible(model, s, name: str, d: Attractor, share: float, y0) -> str:
 
 
 def _step(model, s, name: str, d: Attractor, y0) -> tuple[Attractor, str | None]:
-    setting, value, finer = diagnose._finer(model, s)
-    regular, m = diagnose._regular_count(model, finer, y0), len(y0)
+    setting, value, finer = probes.finer(model, s)
+    regular, m = probes.regular_count(model, finer, y0), len(y0)
     if regular < m / 2:
         return d, None
     note = (
@@ -159,11 +159,7 @@ def _leave(model, s, y0, after: int):
     """(left, blocks): which probes settle on a regular attractor when observation
     starts after `after` blocks, and the blocks each ran."""
     longer = s.replace(
-        observe_after=after,
-        max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window),
-        linear_stability=False,
-        workers=1,
+        observe_after=after, max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window)
     )
-    probe = diagnose._probe(model, longer, y0)
-    regular = np.array([x is not None and x["kind"] in diagnose._REGULAR for x in probe.descs])
-    return (probe.status == Status.SETTLED) & regular[probe.label], probe.blocks
+    probe = probes.run(model, longer, y0)
+    return probes.on_regular(probe), probe.blocks

@@ -1,0 +1,47 @@
+"""A few trials run again with other settings: how the diagnosis, the rechecks and
+proximity check what they are about to say (`diagnose`, `recheck`, `proximity`)."""
+
+import numpy as np
+
+from .._identify.attractor import Kind
+from .._identify.outcome import Outcome
+from .._model import ODEModel
+from .._settings import Settings
+from .._status import Status
+from . import driver
+
+REGULAR = (Kind.FIXED_POINT, Kind.PERIODIC, Kind.ROTATION, Kind.LIMIT_CYCLE)
+"""The kinds of a regular attractor: at rest, periodic, rotating."""
+
+
+def finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
+    """(setting, value, settings) of a 4x finer step."""
+    if model.period is not None:
+        value = 4 * s.steps_per_period
+        return "steps_per_period", value, s.replace(steps_per_period=value)
+    value = s.dt / 4
+    return "dt", value, s.replace(dt=value)
+
+
+def run(model: ODEModel, s: Settings, y0: np.ndarray) -> Outcome:
+    """The trials from the states `y0`, on one worker, without the linear analysis."""
+    probe = s.replace(linear_stability=False, workers=1)
+    y0 = np.ascontiguousarray(y0)
+    return driver.run(model, probe, lambda idx: y0[idx], len(y0), progress=False)
+
+
+def on_regular(out: Outcome) -> np.ndarray:
+    """(trial,) which settled on a regular attractor."""
+    regular = np.array([d is not None and d["kind"] in REGULAR for d in out.descs])
+    return (out.status == Status.SETTLED) & regular[out.label]
+
+
+def settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
+    """Trials of `y0` that settle (on an attractor the table had room for or not)."""
+    out = run(model, s, y0)
+    return int(np.sum(out.status == Status.SETTLED)) + out.overflow
+
+
+def regular_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
+    """Trials of `y0` that settle on a regular attractor."""
+    return int(on_regular(run(model, s, y0)).sum())
