@@ -34,6 +34,7 @@ from ._io.cache import enable_compilation_cache as enable_compilation_cache
 from ._io.files import load_result as load_result
 from ._io.files import open_result as open_result
 from ._io.files import save as save
+from ._io.intervals import intervals as intervals
 from ._io.store import StoreInUse as StoreInUse
 from ._io.store import StoreMismatch as StoreMismatch
 from ._io.table import table as table
@@ -76,6 +77,7 @@ __all__ = [
     "wada_test",
     "enable_compilation_cache",
     "load_result",
+    "intervals",
     "table",
     "ODEModel",
     "Orbit",

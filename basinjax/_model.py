@@ -162,6 +162,8 @@ class ODEModel(eqx.Module):
         if features is not None:
             _feature_count(features, len(names), args)
         self.n_events = 0 if events is None else _count_surfaces(events, len(names), args)
+        if reset is not None:
+            _check_reset(reset, len(names), args)
         self.symmetry, self.shifts = _symmetry_spec(symmetry, names, angles)
 
     @property
@@ -289,6 +291,24 @@ def _feature_count(features: Callable, dim: int, args) -> int:
 def _count_surfaces(events: Callable, dim: int, args) -> int:
     """Trace `events` once abstractly: how many surfaces it returns (a 1-D array)."""
     return _traced_length(events, "events", dim, args, "a 1-D array of surfaces", empty=True)
+
+
+def _check_reset(reset: Callable, dim: int, args) -> None:
+    """Trace `reset` once abstractly: it must return a state of shape (dim,)."""
+    y = jax.ShapeDtypeStruct((dim,), np.float64)
+    j = jax.ShapeDtypeStruct((), np.int32)
+    try:
+        out = jax.eval_shape(lambda y, j: reset(y, j, args), y, j)
+    except Exception as e:  # the user's function failed to trace: say so plainly
+        raise ValueError(
+            f"`reset` failed when called as reset(y, j, args) with y of shape ({dim},) and "
+            f"j a surface index: {type(e).__name__}: {e}"
+        ) from e
+    if getattr(out, "shape", None) != (dim,):
+        raise ValueError(
+            f"`reset` must return the state after the event, shape ({dim},); got "
+            f"{getattr(out, 'shape', type(out).__name__)}."
+        )
 
 
 def _traced_length(fn: Callable, name: str, dim: int, args, what: str, *, empty: bool) -> int:

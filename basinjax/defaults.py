@@ -228,7 +228,14 @@ processes from reading half-written entries."""
 # --- statistics ------------------------------------------------------------------------
 
 CONFIDENCE = 0.95
-"""Confidence level of the Wilson score intervals reported with every probability."""
+"""Confidence level of the intervals reported with every probability."""
+
+INTERVAL = "exact"
+"""The intervals reported with every probability: Clopper-Pearson ("exact"), whose
+coverage is at least the confidence level for every n and p. Wilson's score interval
+("wilson", the default before the ninth session) is narrower but under-covers where
+n p < 1: for p = 1.4e-4 at n = 1,000 it covers 87% (a single trial of the rare
+attractor puts its low end above p), Clopper-Pearson 100% (`tests/test_intervals.py`)."""
 
 DEFAULT_N = 2000
 """Trials for `basinjax run` when `-n` is not given: ~1 standard error of 1.1
@@ -350,10 +357,12 @@ EVENT_MIN_LANES = 64
 """Below this many lanes, crossings are located for the whole pool at once."""
 
 
-PROXIMITY_BLOCKS = 1000
+PROXIMITY_BLOCKS = 2000
 """Blocks of an irregular attractor's representative trajectory whose ends make the
 point cloud unresolved trials are compared with (`_run/proximity.py`): enough for the
-cloud to cover a low-dimensional chaotic attractor, few enough to cost a second."""
+cloud to cover a low-dimensional chaotic attractor, few enough to cost a second or
+two. 1,000 left 5 of Lorenz's 54 unconverged trials (r = 28, max_blocks = 1,500)
+outside a cloud that had missed part of the attractor; 2,000 and 4,000 place all 54."""
 
 
 MAP_SHARE = 0.5
@@ -362,3 +371,19 @@ clears JAX's compiled programs before a run (`_run/memory.py`): half leaves room
 the run's own compilations and for the user's other work. A distinct model's programs
 took ~242 maps (measured, 2-core VM, n = 16 with linear stability), so this is reached
 after ~135 distinct models at the default limit of 65,530."""
+
+
+STORE_COMPACT_BYTES = 2**28
+"""A store merges its small parts (one per finished batch) into one part once they
+hold this many bytes, and at the end of a run (`_io/store.py`): 256 MiB keeps a
+paper-scale run (2.5e6 trials of Case 1, ~1 GB) to a few files, while the merge reads
+at most this much into memory at once."""
+
+
+SETTLE_ULPS = 64
+"""The settle test's tolerance for a coordinate is `settle_tol`, or this many units in
+the last place of the run's dtype at the coordinate's magnitude where that is larger
+(`_identify/settle.py`): round-off then cannot keep a large state from settling. In
+float32 it takes over above |x| ~ 1.3 (64 ulps = 7.6e-6 relative); van der Pol scaled
+to amplitude 600 settles on its limit cycle with it (8% of trials without, all
+with). In float64 it takes over only above |x| ~ 7e8, so float64 runs are unchanged."""

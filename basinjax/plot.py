@@ -64,7 +64,7 @@ def histogram(
 ):
     """Probability of each attractor against one initial coordinate (Fig. 2, 4).
 
-    Dots with 95% Wilson error bars per bin; the overall probability as a dashed line.
+    Dots with 95% Clopper-Pearson error bars per bin; the overall probability as a dashed line.
     """
     plt = _plt()
     ax = ax or plt.figure(figsize=(4.5, 3.2), layout="constrained").add_subplot()
@@ -286,7 +286,7 @@ def basins_3d(
 
 
 def sweep(ds: xr.Dataset, attractors=None, *, ax=None, hide=FAILURES):
-    """Basin stability against a swept parameter, with 95% Wilson bands."""
+    """Basin stability against a swept parameter, with 95% Clopper-Pearson bands."""
     plt = _plt()
     ax = ax or plt.figure(figsize=(5.0, 3.4), layout="constrained").add_subplot()
     name = ds.attrs["parameter"]

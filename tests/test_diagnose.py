@@ -31,7 +31,7 @@ def test_unresolved_trials_are_explained_and_the_hint_works():
         res = bj.basin_stability(MODEL, RANGES, 200, max_blocks=400, progress=False)
     assert record[0].filename == __file__  # points at the user's line
     share = float(res.probability.sel(attractor="unresolved"))
-    assert share > 0.3
+    assert share > 0.2  # measured 0.25 (0.3+ before the extremes were interpolated)
     assert "dt=0.005" in res.attrs["hint"] and "dt=0.005" in bj.table(res)
     fixed = bj.basin_stability(MODEL, RANGES, 200, max_blocks=400, dt=0.005, progress=False)
     assert float(fixed.probability.sel(attractor="unresolved")) < 0.05
@@ -78,20 +78,22 @@ def test_a_table_too_small_for_doubling_says_so_and_names_no_size():
 
 
 def test_chaos_in_a_planar_flow_is_not_reported_and_the_checked_hint_works():
-    """Issue #21: at the default step the stick-slip oscillator's chatter looks chaotic
-    (lambda1 ~ +0.22), which a planar autonomous flow cannot be (Poincare-Bendixson).
-    No chaotic attractor is reported; the hint names dt only after a finer step put
-    the probed trials on a regular attractor, and following it, the limit cycle holds
-    at least 95% of trials."""
+    """Issue #21: at a coarse step (dt = 0.04) the stick-slip oscillator's chatter looks
+    chaotic, which a planar autonomous flow cannot be (Poincare-Bendixson). No chaotic
+    attractor is reported; the hint names dt only after a finer step put the probed
+    trials on a regular attractor, and following it, the limit cycle holds at least 95%
+    of trials. At the default step it does too (ninth session: the extremes are
+    interpolated between steps; before, the default step looked chaotic as well)."""
     with pytest.warns(RuntimeWarning, match="impossible"):
-        res = bj.basin_stability(MODEL, RANGES, 100, progress=False)
+        res = bj.basin_stability(MODEL, RANGES, 100, dt=0.04, progress=False)
     assert "chaotic" not in list(res.kind.values)
-    assert "dt=0.005" in res.attrs["hint"] and "settle on a regular attractor" in res.attrs["hint"]
-    fixed = bj.basin_stability(MODEL, RANGES, 100, dt=0.005, progress=False)
-    kinds = dict(zip(fixed.attractor.values, fixed.kind.values, strict=True))
-    cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
-    assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
-    assert "chaotic" not in kinds.values()
+    assert "dt=0.01" in res.attrs["hint"] and "settle on a regular attractor" in res.attrs["hint"]
+    for dt in (0.01, 0.02):
+        fixed = bj.basin_stability(MODEL, RANGES, 100, dt=dt, progress=False)
+        kinds = dict(zip(fixed.attractor.values, fixed.kind.values, strict=True))
+        cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
+        assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
+        assert "chaotic" not in kinds.values() and "hint" not in fixed.attrs
 
 
 def test_when_no_setting_helps_the_hint_says_so_and_names_none():

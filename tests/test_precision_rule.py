@@ -5,7 +5,7 @@
   within one precision, decided by the noise of the counts). The interval reported
   where the rule stops must cover the true probability at least at the nominal 95%
   minus 2 standard errors of the simulation, for every category and precision. A
-  naive rule (a plain 95% Wilson interval re-checked at every look) fails the same
+  naive rule (a plain 95% exact interval re-checked at every look) fails the same
   check in the same simulation, so the check can tell the two apart.
 - On the engine: the bistable gradient system x' = x - x^3 from x0 uniform in
   (-1, 2) reaches +1 exactly when x0 > 0, so P(+1) = 2/3: an analytic truth.
@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import basinjax as bj
-from basinjax._io.intervals import wilson
+from basinjax._io.intervals import exact
 from basinjax._run import precision as rule
 
 # Category 0 at 1/2 is the worst case for a naive rule: the largest half-width is
@@ -27,29 +27,27 @@ from basinjax._run import precision as rule
 P_TRUE = np.array([0.5, 0.3, 0.2])
 N0, N_MAX = 1000, 16_000  # looks at 1000, 2000, 4000, 8000, 16000 trials
 PRECISIONS = (
+    # The intervals are Clopper-Pearson (`defaults.INTERVAL`); each precision is the
+    # exact half-width of category 0 at the count named, rounded up.
     # The naive rule stops at 2,000 trials iff |count_0 - 1000| >= 40 (1.8 sigma; ~8%
     # of samples), else at 4,000. The rule (98.75% at look 1) always stops at 4,000.
-    0.021875,
+    0.022132,
     # The rule stops at look 1 (2,000 trials, level 98.75%) iff |count_0 - 1000| >= 23
     # (1 sigma, ~31%), else at look 2 (4,000): its own decision driven by noise.
-    0.027875,
+    0.028143,
     # The rule stops at look 3 (8,000, level 99.84%) iff |count_0 - 4000| >= 61
     # (1.4 sigma, ~18%), else at look 4 (16,000, the budget).
-    0.016509,
+    0.016576,
 )
 REPS = 4000
-# Measured with `_coverage` below, 40,000 repetitions per precision (seeds 100-102),
-# coverage of categories (0, 1, 2) and repetitions stopped at looks 1-4:
-#   0.021875  rule  0.994 0.994 0.994   looks 0 / 40,000 / 0 / 0 (all at look 2)
-#             naive 0.920 0.942 0.946   looks 3,078 / 36,922 / 0 / 0
-#   0.027875  rule  0.987 0.987 0.989   looks 12,516 / 27,484 / 0 / 0
-#             naive 0.948 0.951 0.953   (all at look 1)
-#   0.016509  rule  0.997 0.997 0.998   looks 0 / 0 / 7,066 / 32,934
-#             naive 0.947 0.948 0.950   (all at look 2)
-# At REPS = 4000 the threshold is 0.95 - 2 * 0.0034 = 0.943: the naive rule's 0.920 is
-# 5 of its standard errors (0.0043) below it. Over 20 further seeds at REPS = 4000 the
-# naive rule failed 20 times (category 0 at 0.021875: 0.908-0.927), and the rule's
-# lowest coverage of any category and precision was 0.983.
+# Measured with `_coverage` below at REPS = 4000, seed 0 (ninth session), coverage of
+# categories (0, 1, 2) and repetitions stopped at looks 0-4:
+#   0.022132  rule  0.994 0.995 0.993   looks 0 / 0 / 4,000 / 0 / 0
+#             naive 0.929 0.946 0.948   looks 0 / 312 / 3,688 / 0 / 0
+#   0.028143  rule  0.987 0.990 0.989   looks 0 / 1,347 / 2,653 / 0 / 0
+#   0.016576  rule  0.997 0.996 0.998   looks 0 / 0 / 0 / 1,025 / 2,975
+# The threshold is 0.95 - 2 * 0.0034 = 0.943: the naive rule's 0.929 is 4 of its
+# standard errors below it.
 
 
 def _cumulative_counts(reps: int, seed: int):
@@ -63,11 +61,11 @@ def _cumulative_counts(reps: int, seed: int):
 
 
 def _naive_rule(counts_at, precision: float, n_max: int):
-    """A plain 95% Wilson interval re-checked at every look; stops at the first look
+    """A plain 95% exact interval re-checked at every look; stops at the first look
     whose largest half-width is at most `precision`. Returns (look, low, high)."""
     ns = rule.looks(N0, n_max)
     for k, n in enumerate(ns):
-        low, high = wilson(counts_at(n), n, 0.95)
+        low, high = exact(counts_at(n), n, 0.95)
         if np.max((high - low) / 2) <= precision or k == len(ns) - 1:
             return k, low, high
 
@@ -80,7 +78,7 @@ def _coverage(precision: float, reps: int, seed: int):
         counts_at = dict(zip(ns, path, strict=True)).__getitem__
         n, look, counts = rule.run_until(counts_at, precision, N_MAX, n0=N0, confidence=0.95)
         assert n == ns[look] and np.array_equal(counts, path[look])
-        low, high = wilson(counts, n, rule.look_level(look, 0.95))
+        low, high = exact(counts, n, rule.look_level(look, 0.95))
         covered["rule"] += (low <= P_TRUE) & (P_TRUE <= high)
         stopped["rule"].append(look)
         look, low, high = _naive_rule(counts_at, precision, N_MAX)

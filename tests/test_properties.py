@@ -141,3 +141,45 @@ def test_unsatisfiable_constraint_is_a_clear_error():
     model = bj.ODEModel(lambda t, y, a: -y, ("q",), constraint=lambda y, a: y[0] > 2.0)
     with pytest.raises(ValueError, match="admit \\(almost\\) no initial condition"):
         bj.basin_stability(model, {"q": (-1, 1)}, 5, progress=False)
+
+
+INTEGER_SETTINGS = ("steps_per_period", "window", "max_period", "min_blocks", "max_blocks",
+                    "judge_every", "lanes", "chunk_size", "max_attractors", "observe_blocks",
+                    "observe_batches", "lyapunov_blocks", "orbit_blocks")  # fmt: skip
+
+
+@PROFILE
+@given(
+    name=st.sampled_from(INTEGER_SETTINGS),
+    value=st.one_of(st.integers(max_value=0), st.integers(min_value=2**31, max_value=2**70)),
+)
+def test_integer_settings_outside_int32_are_refused_by_name(name, value):
+    """Issue 22.4: no integer setting wraps in the engine's int32 counters."""
+    with pytest.raises(ValueError, match=f"`{name}`"):
+        bj.Settings(**{name: value})
+
+
+def _bistable(t, y, a):
+    return y - y**3
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    n=st.sampled_from([8, 40]),
+    seed=st.integers(0, 2**32 - 1),
+    low=st.floats(-2, -0.1),
+    high=st.floats(0.1, 2),
+)
+def test_float32_draws_the_float64_initial_conditions_and_agrees(n, seed, low, high):
+    """Issue 22.1-2: the same seed gives float64's initial conditions rounded to float32,
+    and on x' = x - x^3 (x -> sign(x0)) the same label for every trial."""
+    model = bj.ODEModel(_bistable, ("x",))
+    runs = [bj.basin_stability(model, {"x": (low, high)}, n, seed=seed, dtype=d, progress=False,
+                               linear_stability=False, **FAST)
+            for d in ("float64", "float32")]  # fmt: skip
+    r64, r32 = runs
+    np.testing.assert_array_equal(r32.x.values, r64.x.values.astype(np.float32))
+    clear = np.abs(r64.x.values) > 1e-6  # not on the repeller at 0
+    to = [r.representative.sel(state="x").values[r.label.values] for r in runs]
+    np.testing.assert_array_equal(np.sign(to[0][clear]), np.sign(r64.x.values[clear]))
+    np.testing.assert_array_equal(np.sign(to[1][clear]), np.sign(to[0][clear]))

@@ -34,6 +34,7 @@ def test_a_chaotic_saddle_is_reported_as_a_transient_with_its_escape_time():
     kinds = dict(zip(res.attractor.values, res.kind.values, strict=True))
     assert "chaotic" not in kinds.values()
     (name,) = [a for a, k in kinds.items() if k == "transient"]
+    assert name == "T"  # named for its kind, whatever the exponents first said
     fit = json.loads((BENCH / "lorenz235_reference.json").read_text())
     ref = fit["main_dt_0p01"]["tail_exponential_fits"]["500"]
     tau = float(res.escape_time.sel(attractor=name))
@@ -56,8 +57,9 @@ def test_a_saddle_that_outlives_the_check_is_chaotic_with_a_true_lower_bound():
 
 def _belt3(t, y, args):
     # The stick-slip belt oscillator of tests/test_diagnose.py with a third, decaying
-    # coordinate: 3-D, so chaos is not ruled out by the dimension; at the default step
-    # the chatter at the stick looks chaotic (lambda1 ~ +0.22).
+    # coordinate: 3-D, so chaos is not ruled out by the dimension. At dt = 0.04 the
+    # chatter at the stick looks chaotic; at the default dt = 0.02 it settles (since
+    # the ninth session's interpolated extremes; before, 0.02 was already too coarse).
     x, v, z = y
     rel = args["vb"] - v
     mu = 0.3 + 0.4 * jnp.exp(-jnp.abs(rel) / 0.2)
@@ -68,13 +70,15 @@ def test_chaos_that_a_finer_step_removes_is_flagged_and_the_checked_hint_works()
     model = bj.ODEModel(_belt3, ("x", "v", "z"), args={"vb": 0.3}, name="belt3")
     ranges = {"x": (-2, 2), "v": (-2, 2), "z": (-1, 1)}
     with pytest.warns(RuntimeWarning, match="step artefact"):
-        res = bj.basin_stability(model, ranges, 100, progress=False)
+        res = bj.basin_stability(model, ranges, 100, dt=0.04, progress=False)
     assert "chaotic" not in list(res.kind.values)
     noted = [a for a, note in zip(res.attractor.values, res.kind_note.values, strict=True) if note]
     assert noted and all(str(res.kind.sel(attractor=a).values) == "irregular" for a in noted)
-    assert "pass dt=0.005" in res.attrs["hint"]
-    fixed = bj.basin_stability(model, ranges, 100, dt=0.005, progress=False)
-    kinds = dict(zip(fixed.attractor.values, fixed.kind.values, strict=True))
-    cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
-    assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
-    assert "chaotic" not in kinds.values()
+    assert all(a.startswith("X") for a in noted)  # named for the kind it was given
+    assert res.attrs["hint"].startswith(noted[0]) and "pass dt=0.01" in res.attrs["hint"]
+    for dt in (0.01, 0.02):  # the hint's step, and the default
+        fixed = bj.basin_stability(model, ranges, 100, dt=dt, progress=False)
+        kinds = dict(zip(fixed.attractor.values, fixed.kind.values, strict=True))
+        cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
+        assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
+        assert "chaotic" not in kinds.values()

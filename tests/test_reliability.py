@@ -210,3 +210,80 @@ def test_compiled_programs_are_released_before_the_memory_maps_run_out(monkeypat
         res = bj.basin_stability(models[2], ranges, 16, progress=False, linear_stability=False)
     assert memory.maps() < before  # the release took more maps than the run added
     assert list(res.kind.values[:2]) == ["fixed_point", "fixed_point"]
+
+
+def test_a_kick_onto_the_repeller_is_not_fatal_and_names_come_from_one_run():
+    """Issue 22.7: from x = 1 of x' = x - x^3 the basin boundary is x = 0 (a repeller),
+    so the smallest fatal kick is 1 + 0 (just past it) and reaches x = -1. A kick of
+    exactly 1 lands on the repeller and stays: not fatal (no neighbouring kick does)."""
+    bistable = bj.ODEModel(lambda t, y, a: y - y**3, ("x",))
+    within = bj.minimal_fatal_shock(bistable, [1.0], 1.0)  # the kick of 1 is the last
+    assert np.isinf(float(within.size)) and within.destination.item() == ""
+    past = bj.minimal_fatal_shock(bistable, [1.0], 3.0)
+    assert 1.0 < float(past.size) < 1.0 + 1e-3
+    assert float(past.destination_state.sel(state="x")) == pytest.approx(-1.0, abs=1e-6)
+    kicked = 1.0 + past.shock.values  # the same two points, in one run of classify
+    here = bj.classify(bistable, np.array([[1.0], kicked]), progress=False)
+    names = bj.attractor_names(here)  # one run's names: the same as the result's
+    assert [names[k] for k in here.values] == [past.origin.item(), past.destination.item()]
+
+
+def test_a_reset_of_the_wrong_shape_is_refused_when_the_model_is_made():
+    with pytest.raises(ValueError, match=r"`reset` must return the state after the event"):
+        bj.ODEModel(lambda t, y, a: y, ("x", "v"), events=lambda y, a: y[:1],
+                    reset=lambda y, j, a: y[:1])  # fmt: skip
+    with pytest.raises(ValueError, match=r"`reset` failed when called as reset\(y, j, args\)"):
+        bj.ODEModel(lambda t, y, a: y, ("x", "v"), events=lambda y, a: y[:1],
+                    reset=lambda y, a: y)  # fmt: skip
+
+
+def _decay_of(dim):
+    names = ("x", "v", "w")[:dim]
+    return bj.ODEModel(lambda t, y, a: -y, names)
+
+
+@pytest.mark.parametrize("analysis", ["sweep", "continuation"])
+def test_a_factory_that_changes_the_state_is_refused_before_the_first_value_runs(analysis):
+    called = []
+
+    def factory(v):
+        called.append(v)
+        return _decay_of(2 if v < 1.5 else 3)
+
+    with pytest.raises(ValueError, match=r"at r=2 has the state \('x', 'v', 'w'\)"):
+        getattr(bj, analysis)(factory, "r", [1.0, 2.0], {"x": (-1, 1), "v": (-1, 1)}, 8,
+                              progress=False)  # fmt: skip
+    assert called == [1.0, 2.0]  # built, each once, and nothing run (no third build)
+
+
+def test_a_client_that_is_not_a_dask_client_is_refused():
+    with pytest.raises(TypeError, match=r"`client` must be a dask.distributed.Client"):
+        bj.basin_stability(_decay_of(2), {"x": (-1, 1), "v": (-1, 1)}, 8, client="tcp://x",
+                           progress=False)  # fmt: skip
+
+
+def test_save_on_a_full_disk_names_the_path_and_keeps_the_old_file(tmp_path, monkeypatch):
+    import errno
+    import shutil
+
+    from basinjax._io import files
+
+    res = bj.basin_stability(_decay_of(2), {"x": (-1, 1), "v": (-1, 1)}, 8, progress=False)
+    path = tmp_path / "r.nc"
+    bj.save(res, path)
+    old = path.read_bytes()
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr(files.shutil, "disk_usage", lambda p: usage._replace(free=100))
+    with pytest.raises(OSError, match=r"`path` .*r.nc' was not written: its disk has") as e:
+        bj.save(res, path)  # refused before writing
+    assert e.value.errno == errno.ENOSPC and path.read_bytes() == old
+    free = iter([usage.free, 100])  # room when asked first; the write then fills the disk
+
+    def fail(self, *a, **k):
+        raise RuntimeError("NetCDF: HDF error")
+
+    monkeypatch.setattr(files.shutil, "disk_usage", lambda p: usage._replace(free=next(free)))
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", fail)
+    with pytest.raises(OSError, match=r"was not written.*NetCDF: HDF error"):
+        bj.save(res, path)
+    assert path.read_bytes() == old and list(tmp_path.iterdir()) == [path]

@@ -11,6 +11,7 @@ import sys
 import textwrap
 import time
 import warnings
+from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
@@ -20,7 +21,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import basinjax as bj
-from basinjax._io.store import INDEX, StoreInUse, StoreMismatch
+from basinjax._io.store import INDEX, Store, StoreInUse, StoreMismatch
 from basinjax.models.pendulum import PAPER_RANGES
 
 N, SEED = 3000, 21
@@ -56,6 +57,11 @@ def _listed(path):
     if not f.exists():
         return []
     return sorted(json.loads(line)["name"] for line in f.read_text().splitlines())
+
+
+def _merged_from(part):
+    with np.load(part) as z:
+        return z["merged_from"].tolist()
 
 
 def _resume(store):
@@ -95,7 +101,10 @@ def test_sigkill_then_resume_equals_uninterrupted_and_a_second_writer_is_refused
     proc.wait()
     written = _parts(store)
     resumed = _resume(store)  # the dead process's lock is gone with it
-    assert len(_parts(store)) > len(written)  # it integrated the rest, not everything
+    # It read the dead process's parts back and integrated only the rest; at its end
+    # every small part was merged into one (issue 22.13).
+    (merged,) = _parts(store)
+    assert set(written) < set(_merged_from(store / merged))
     xr.testing.assert_identical(resumed, fresh)
     # A complete store integrates nothing and gives the same again.
     before = _parts(store)
@@ -196,7 +205,13 @@ def _small(store, **kw):
     )  # fmt: skip
 
 
-def test_a_missing_part_is_found_and_its_trials_integrated_again(tmp_path):
+@pytest.fixture
+def unmerged(monkeypatch):
+    """Runs that leave their small parts unmerged, as a stopped run does."""
+    monkeypatch.setattr(Store, "compact", lambda self: None)
+
+
+def test_a_missing_part_is_found_and_its_trials_integrated_again(tmp_path, unmerged):
     """Issue 11.3: deleting a part from the middle; names never collide."""
     store = tmp_path / "s"
     full = _small(store)
@@ -316,3 +331,71 @@ def test_a_store_written_before_the_features_were_named_is_refused_by_its_format
     manifest.write_text(json.dumps({**saved, "format": "basinjax-store-2"}))
     with pytest.raises(StoreMismatch, match="format: store has 'basinjax-store-2'"):
         _small(store)
+
+
+def _no_store(**kw):
+    return bj.basin_stability(
+        bj.models.driven_pendulum(), PAPER_RANGES, 300, seed=3, progress=False,
+        **SMALL_BATCHES, **kw,
+    )  # fmt: skip
+
+
+def test_parts_are_merged_as_the_run_goes_and_at_its_end(tmp_path, monkeypatch):
+    """Issue 22.13: small parts merged once they pass a size, the rest at the end; the
+    merged parts hold every trial once, and the result is that of a run without a store."""
+    monkeypatch.setattr(bj.defaults, "STORE_COMPACT_BYTES", 20_000)  # ~5 batches
+    store = tmp_path / "s"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = _small(store)
+    names = _parts(store)
+    assert 2 <= len(names) < 10 and all("-c" in n for n in names)
+    assert names == _listed(store)
+    idx = np.concatenate([np.load(store / n)["idx"] for n in names])
+    np.testing.assert_array_equal(np.sort(idx), np.arange(300))
+    xr.testing.assert_identical(res, _no_store())
+    before = _snapshot(store)
+    xr.testing.assert_identical(_small(store), res)  # complete: read back, nothing new
+    assert _snapshot(store) == before
+
+
+class _Crash(Exception):
+    pass
+
+
+@pytest.mark.parametrize("stage", ["before the index lists it", "before the sources go"])
+def test_a_crash_during_a_merge_resumes_identically(tmp_path, monkeypatch, stage):
+    """The merged part is whole before the index changes, and the index before the small
+    parts are deleted: a crash between the steps loses nothing and mixes nothing."""
+    import basinjax._io.store as store_module
+
+    store = tmp_path / "s"
+    if stage == "before the index lists it":
+        atomic = store_module._atomic_write
+
+        def write(path, text):
+            if path.name == INDEX:
+                raise _Crash
+            atomic(path, text)
+
+        monkeypatch.setattr(store_module, "_atomic_write", write)
+    else:
+        unlink = Path.unlink
+
+        def delete(path, **k):
+            if path.name.startswith("part-") and path.suffix == ".npz":
+                raise _Crash
+            unlink(path, **k)
+
+        monkeypatch.setattr(Path, "unlink", delete)
+    with pytest.raises(_Crash):
+        _small(store)
+    monkeypatch.undo()
+    small = [n for n in _parts(store) if "-c" not in n]
+    assert len(small) > 1 and any("-c" in n for n in _parts(store))  # both on disk
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # nothing reported missing or integrated again
+        resumed = _small(store)
+    xr.testing.assert_identical(resumed, _no_store())
+    (merged,) = _parts(store)
+    assert _listed(store) == [merged] and set(_merged_from(store / merged)) == set(small)

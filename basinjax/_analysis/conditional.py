@@ -3,7 +3,7 @@
 From a result of `basin_stability`, without integrating again: bin the trials by one
 initial coordinate (the others stay random), Fig. 2 and 4 of Brzeski et al. (2018), or
 by two (Fig. 3, 5, 7, 8), and give each attractor's probability per bin with counts
-and Wilson intervals. Binning is `numpy.histogramdd` over (label, coordinates), so a
+and Clopper-Pearson intervals. Binning is `numpy.histogramdd` over (label, coordinates), so a
 result with millions of trials, or loaded from disk, bins in one vectorised pass.
 
 **Roughness, the paper's reading as a number.** The paper reads a histogram that is

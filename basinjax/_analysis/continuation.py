@@ -40,14 +40,13 @@ from .._model import ODEModel
 from .._run import driver
 from .._run.basin_stability import (
     admissible_volume,
-    check_model,
     initial_conditions,
     resolve_settings,
 )
 from .._run.collect import per_trial_bytes
 from .._status import FAILURES
 from .._validate import check_memory, check_positive_int, check_ranges, check_seed, is_real
-from .sweep import model_builder, parameter_values
+from .sweep import model_builder, models_at, parameter_values
 
 
 def _run(model, s, initial, n: int, seeds: np.ndarray, *, progress: bool, label: str):
@@ -143,9 +142,8 @@ def continuation(
     where it is present, and the first after it where it is gone; NaN: never).
     """
     values = parameter_values(values)
-    build = model_builder(model, name)
-    first = build(values[0])
-    check_model(first)
+    models = models_at(model_builder(model, name), values, name)
+    first = models[0]
     low, high = check_ranges(ranges, first.names)
     n = check_positive_int(n, "n")
     seeds = check_positive_int(seeds, "seeds")
@@ -166,8 +164,7 @@ def continuation(
     scale = np.where(high > low, high - low, 1.0)
 
     steps, start = [], None
-    for k, v in enumerate(values):
-        m = build(v)
+    for k, (v, m) in enumerate(zip(values, models, strict=True)):
         s_v = resolve_settings(m, settings)
         m.check_vector_field(as_dtype(s_v.dtype))
         initial = initial_conditions(m, seed, low, high, dtype)

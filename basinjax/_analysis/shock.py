@@ -13,7 +13,12 @@ another attractor: an upper bound on the true minimum, which it approaches to
 of another basin thinner than `radius / defaults.SHOCK_RADII` between scan points can be missed).
 
 Each run holds the unkicked state too, and a kick is fatal when its label differs
-from that state's in the same run (names are per run), and is not `unresolved`.
+from that state's in the same run (names are per run), is not `unresolved` or
+`diverged`, and is not a saddle (`stable` 0: a kick that lands exactly on an unstable
+equilibrium stays there, but no neighbouring kick does). The reported `origin` and
+`destination` come from one last run of the state and the shock together, with the
+destination's representative state (`destination_state`), which identifies it across
+runs whose names differ.
 """
 
 import jax.random as jr
@@ -23,10 +28,10 @@ import xarray as xr
 from .. import defaults
 from .._float64 import float64
 from .._model import ODEModel
-from .._run.basin_stability import check_model
+from .._run import driver
+from .._run.basin_stability import check_model, resolve_settings
 from .._status import DIVERGED, UNRESOLVED
 from .._validate import check_positive_int, check_seed, coordinate_mask, is_real
-from .grids import attractor_names, classify
 
 
 def _search(model, state, dirs, top: float, rounds: int, settings):
@@ -42,10 +47,9 @@ def _search(model, state, dirs, top: float, rounds: int, settings):
             + (hi - lo)[:, None] * np.arange(1, defaults.SHOCK_RADII + 1) / defaults.SHOCK_RADII
         )
         kicked = (state + radii[..., None] * dirs[:, None, :]).reshape(-1, len(state))
-        da = classify(model, np.concatenate([state[None], kicked]), progress=False, **settings)
-        labels = np.array(attractor_names(da), dtype=object)[da.values]
+        labels, saddles, _ = _classified(model, np.concatenate([state[None], kicked]), settings)
         origin, labels = labels[0], labels[1:].reshape(radii.shape)
-        fatal = (labels != origin) & (labels != UNRESOLVED)
+        fatal = (labels != origin) & ~np.isin(labels, [UNRESOLVED, DIVERGED, *saddles])
         first = np.argmax(fatal, axis=1)
         found = fatal.any(axis=1) & live
         lo = np.where(found & (first > 0), radii[rows, first - 1], lo)
@@ -55,6 +59,15 @@ def _search(model, state, dirs, top: float, rounds: int, settings):
         if not live.any():
             break
     return lo, np.where(live, hi, np.inf), dest, origin
+
+
+def _classified(model, points: np.ndarray, settings):
+    """(label per point, names of the saddles found, representative state by name)."""
+    s = resolve_settings(model, settings)
+    out = driver.run(model, s, lambda idx: points[idx], len(points), progress=False)
+    names = np.array(out.names, dtype=object)
+    saddles = [n for n, d in zip(out.names, out.descs, strict=True) if d and d.stable == 0]
+    return names[out.label], saddles, dict(zip(out.names, out.representative, strict=True))
 
 
 def _directions(key, count: int, moved: np.ndarray, around=None, spread=None) -> np.ndarray:
@@ -96,8 +109,10 @@ def minimal_fatal_shock(
 
     **Returns:** a Dataset with `shock` (over `state`: the kick), `size` (its norm),
     `lower` (the largest harmless kick found along the same direction), `destination`
-    (the attractor it reaches) and `origin` (the attractor of `state`); `size` is inf
-    and `shock` NaN when no kick up to `radius` is fatal.
+    (the attractor it reaches), `destination_state` (a state on it: names are given
+    per run, the state identifies it in any other) and `origin` (the attractor of
+    `state`, named in the same run); `size` is inf and `shock` NaN when no kick up to
+    `radius` is fatal. Kicks onto a saddle (an unstable equilibrium) are not fatal.
     """
     check_model(model)
     y = np.asarray(state, float).reshape(-1)
@@ -139,13 +154,21 @@ def minimal_fatal_shock(
             f"to {to}: `state` is not on a stable attractor (an unstable equilibrium or "
             "orbit, or a point on a basin boundary). Pass a state a run settled on."
         )
-    return _result(model, y, direction * size, size, radius=radius, to=to, origin=origin, low=low)
+    # Both names from one run, with the destination's state (names are per run).
+    labels, _, reps = _classified(model, np.stack([y, y + direction * size]), settings)
+    origin, to = labels
+    kick = direction * size
+    return _result(model, y, kick, size, radius=radius, to=to, origin=origin, low=low,
+                   reached=reps[to])  # fmt: skip
 
 
-def _result(model, y, kick, size, *, radius, to, origin, low=np.nan) -> xr.Dataset:
+def _result(model, y, kick, size, *, radius, to, origin, low=np.nan, reached=None):
+    reached = np.full(model.dim, np.nan) if reached is None else reached
     return xr.Dataset(
         {
             "shock": ("state", kick, {"long_name": "the smallest fatal kick found"}),
+            "destination_state": ("state", reached, {
+                "long_name": "a state on the attractor the kick leads to"}),
             "size": ((), float(size), {"long_name": "Euclidean norm of the kick"}),
             "lower": ((), float(low), {"long_name": "largest harmless kick, same direction"}),
             "destination": ((), to, {"long_name": "attractor the kick leads to"}),

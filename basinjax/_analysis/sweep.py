@@ -9,7 +9,7 @@ import xarray as xr
 from .._float64 import float64
 from .._io.intervals import probability_vars
 from .._model import ODEModel
-from .._run.basin_stability import basin_stability
+from .._run.basin_stability import basin_stability, check_model
 from .._validate import is_real
 
 
@@ -39,6 +39,23 @@ def model_builder(model, name: str) -> Callable[[float], ODEModel]:
     if callable(model):
         return model
     raise TypeError(f"`model` must be an ODEModel or a function value -> ODEModel; got {model!r}.")
+
+
+def models_at(build: Callable[[float], ODEModel], values: list[float], name: str) -> list:
+    """The model at every value, built and checked before any run: each an `ODEModel`
+    with the first one's state (a factory that changes it is refused up front, not
+    after the first values have run)."""
+    models = []
+    for v in values:
+        m = build(v)
+        check_model(m)
+        if models and m.names != models[0].names:
+            raise ValueError(
+                f"`model` at {name}={v:g} has the state {m.names}, at {name}={values[0]:g} "
+                f"{models[0].names}: every value must keep the same state coordinates."
+            )
+        models.append(m)
+    return models
 
 
 @float64
@@ -71,10 +88,10 @@ def sweep(
     where they are in state space instead, and records births and deaths.
     """
     values = parameter_values(values)
-    build = model_builder(model, name)
+    models = models_at(model_builder(model, name), values, name)
     runs, attrs = [], {}
-    for v in values:
-        res = basin_stability(build(v), ranges, n, seed=seed, progress=progress, **settings)
+    for m in models:
+        res = basin_stability(m, ranges, n, seed=seed, progress=progress, **settings)
         runs.append(res["count"])
         attrs = attrs or {  # provenance of the runs, less what varies
             k: a for k, a in res.attrs.items() if k not in (f"param_{name}", "hint")

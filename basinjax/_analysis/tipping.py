@@ -54,7 +54,7 @@ def tipping_probabilities(before, after) -> xr.Dataset:
     **Returns:** a Dataset over (`from`, `to`), the attractors of `before` and of
     `after`: `count` (trials in both basins), `probability` (count over the trials
     in the `from` basin; NaN for an attractor no trial reached), with its `stderr`
-    and Wilson interval, and `trials` per `from`.
+    and Clopper-Pearson interval, and `trials` per `from`.
     """
     a, names_a, y_a = _labels(before, "before")
     b, names_b, y_b = _labels(after, "after")

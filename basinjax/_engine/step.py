@@ -18,7 +18,7 @@ from .._identify.record import BlockRecord, Layout
 from .._model import ODEModel
 from .._settings import Settings
 from . import fastmath
-from .rk4 import rk4
+from .rk4 import extremes, rk4, rk4_slopes
 
 
 class Block(NamedTuple):
@@ -92,6 +92,11 @@ def _steps_batch_rk4(model: ODEModel, s: Settings, t0, Y):
             y, new, section = events.step(model, f, t, y, h)
             hits = hits + new
             last = jnp.where(new[:, None, :] > 0, section, last)
+        elif model.period is None:  # autonomous: its settle test compares extremes
+            y1, k1, k4 = rk4_slopes(f, t, y, h)
+            hy = h[None, :] if jnp.ndim(h) else h
+            lo, hi = extremes(lo, hi, y, y1, hy * k1, hy * k4)
+            return y1, lo, hi, hits, last
         else:
             y = rk4(f, t, y, h)
         # Extremes of the raw state: no trigonometry per step. Angles are continuous

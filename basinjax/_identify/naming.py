@@ -98,6 +98,8 @@ def _base_name(desc: Attractor) -> str:
         return "QP"
     if kind == Kind.IRREGULAR:  # undecided by its Lyapunov exponents
         return "X"
+    if kind == Kind.TRANSIENT:  # a chaotic saddle (`_run/recheck.py`)
+        return "T"
     if kind == Kind.ROTATION:
         sign = "+" if sum(desc.winding.values()) > 0 else "-"
         return f"R{period or ''}{sign}"

@@ -24,6 +24,7 @@ matched, stored and described with no other edit.
 
 import jax.numpy as jnp
 
+from .. import defaults
 from .._settings import Settings
 from . import symmetry
 from .record import BlockRecord
@@ -49,6 +50,14 @@ def _section_test(lay, s: Settings, sec, hits, h):
     hi = jnp.max(jnp.where(had2[:, :, None], pts, -big), axis=0)
     hit = jnp.any(had2, axis=0)[:, None]
     return recurs, jnp.where(hit, lo, 0.0), jnp.where(hit, hi, 0.0)
+
+
+def _in_tolerance(diff, scale, s: Settings):
+    """`diff` in units in which `settle_tol` holds: unchanged where `settle_tol` exceeds
+    `SETTLE_ULPS` ulps of the magnitude `scale`, scaled down where round-off is larger
+    (float32 states beyond ~1; see `defaults.SETTLE_ULPS`)."""
+    floor = defaults.SETTLE_ULPS * jnp.finfo(diff.dtype).eps * jnp.abs(scale)
+    return jnp.where(floor > s.settle_tol, diff * (s.settle_tol / floor), diff)
 
 
 def _angle_mask(lay, rotating):
@@ -78,7 +87,10 @@ def _judge_forced(lay, s: Settings, ring: BlockRecord):
     W = end.shape[0]
     comparable = jnp.concatenate([end, adv, hits], axis=1)
     errors = jnp.stack(
-        [jnp.max(jnp.abs(comparable[p:] - comparable[:-p])) for p in range(1, s.max_period + 1)]
+        [
+            jnp.max(_in_tolerance(jnp.abs(comparable[p:] - comparable[:-p]), comparable[p:], s))
+            for p in range(1, s.max_period + 1)
+        ]
     )
     settled = jnp.any(errors < s.settle_tol)  # NaN (unfilled ring) compares False
     period = jnp.where(settled, jnp.argmax(errors < s.period_tol) + 1, 0)
@@ -159,6 +171,7 @@ def _judge_autonomous(lay, s: Settings, ring: BlockRecord):
     # Angles that do not rotate are compared on the circle: one at rest at +-pi whose
     # wrapped value flips between the two ends from block to block has settled.
     diff = jnp.maximum(jnp.abs(lay.wrap(lo1 - lo2)), jnp.abs(lay.wrap(hi1 - hi2)))
+    diff = _in_tolerance(diff, jnp.maximum(jnp.abs(lo2), jnp.abs(hi2)), s)
     # Event surfaces: hit in both halves or in neither (counts per half vary by one
     # with the phase, so only whether a surface is hit is compared and kept).
     hit1, hit2 = jnp.sum(hits[:h], axis=0) > 0, jnp.sum(hits[h:], axis=0) > 0

@@ -1,5 +1,6 @@
 """Results on disk: netCDF or zarr by the extension, written safely, read back checked."""
 
+import errno
 import os
 import shutil
 import tempfile
@@ -66,12 +67,17 @@ def save(ds: xr.Dataset, path, *, overwrite: bool = False) -> None:
         raise ValueError("`ds` must be a basinjax result (a Dataset with an `attractor` dim).")
     path = check_output(path, overwrite=overwrite)
     ds = ds.assign_attrs(schema=SCHEMA)
+    _room_for(ds, path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        if path.suffix == ".zarr":
-            ds.to_zarr(tmp, mode="w-", consolidated=False)
-        else:
-            ds.to_netcdf(tmp)
+        try:
+            if path.suffix == ".zarr":
+                ds.to_zarr(tmp, mode="w-", consolidated=False)
+            else:
+                ds.to_netcdf(tmp)
+        except Exception as e:  # netCDF says "HDF error" on a full disk: say what it is
+            _room_for(ds, path, e)
+            raise
         if path.is_dir() and not path.is_symlink():
             old = path.with_name(f".{path.name}.{os.getpid()}.old")
             os.replace(path, old)
@@ -84,6 +90,20 @@ def save(ds: xr.Dataset, path, *, overwrite: bool = False) -> None:
             shutil.rmtree(tmp)
         elif tmp.exists():
             tmp.unlink()
+
+
+def _room_for(ds: xr.Dataset, path: Path, error: Exception | None = None) -> None:
+    """Refuse with `OSError` (ENOSPC) naming `path` where its disk cannot hold `ds`:
+    before writing, or to explain a failed write (the file there is untouched)."""
+    free = shutil.disk_usage(path.parent).free
+    if free >= ds.nbytes:
+        return
+    raise OSError(
+        errno.ENOSPC,
+        f"`path` {str(path)!r} was not written: its disk has {free / 1e6:.3g} MB free and "
+        f"the result needs about {ds.nbytes / 1e6:.3g} MB; what was at `path` is unchanged"
+        + (f" ({type(error).__name__}: {error})" if error is not None else ""),
+    ) from error
 
 
 def load_result(path) -> xr.Dataset:

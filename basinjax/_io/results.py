@@ -9,8 +9,8 @@ measured, attrs are provenance for people):
 - per trial: `label` (position along `attractor`), `status` (0 settled,
   1 unresolved, 2 diverged, 3 near: placed on an attractor by proximity), `blocks`
   (blocks integrated);
-- per attractor: `count`, `probability`, `stderr`, `ci_low`, `ci_high` (Wilson score
-  interval at `confidence`), `kind`, `period`, `winding_<angle>`, `representative`,
+- per attractor: `count`, `probability`, `stderr`, `ci_low`, `ci_high` (Clopper-Pearson
+  interval at `confidence`, `defaults.INTERVAL`), `kind`, `period`, `winding_<angle>`, `representative`,
   `orbit_min`, `orbit_max` (attractor, state); with the linear analysis
   `lyapunov_max`, `lyapunov_error`, `multiplier_max`, `multiplier_real/imag`,
   `eigenvalue_real/imag` (attractor, mode), `stable`, `newton_residual`;
@@ -166,7 +166,7 @@ def _orbit_vars(model: ODEModel, descs: list[Attractor | None]) -> dict:
             np.array([[np.nan] * E if d is None else d.events_hit for d in descs], dtype=float),
             {"long_name": "whether the orbit reaches each event surface (1) or not (0)"},
         )
-    if model.section is not None:
+    if model.period is None:  # told by a section, or by Newton on the orbit
         data["period_time"] = (
             "attractor",
             np.array([_field(d, "period_time", np.nan) for d in descs]),

@@ -12,6 +12,13 @@ A store is a directory:
 - `.lock`: held (`filelock`) while a process uses the store; released by the OS if
   that process dies.
 
+Compaction: once the small parts a process wrote hold `defaults.STORE_COMPACT_BYTES`,
+and at the end of every run, small parts are merged into one `part-<run>-c<seq>.npz`
+that names them (`merged_from`). The merged part is written whole first, then the
+index is rewritten to list it instead of them, then they are deleted: a crash at any
+point leaves either the small parts or the merged one, and a small part that a whole
+merged part names is deleted when the store is next opened.
+
 Guarantees: a part is written to a temporary name, synced and renamed, so after a
 crash (Ctrl-C, SIGKILL, power loss) it is whole or absent; Ctrl-C is held back while
 a part and its index line are written. Re-running the same call reads the parts back,
@@ -39,6 +46,7 @@ from pathlib import Path
 import numpy as np
 from filelock import FileLock, Timeout
 
+from .. import defaults
 from .._identify import record
 from .._settings import NEUTRAL
 
@@ -90,6 +98,8 @@ class Store:
         self.fingerprint = {k: v for k, v in fingerprint.items() if k not in NEUTRAL_SETTINGS}
         self._run = uuid.uuid4().hex[:12]
         self._seq = 0
+        self._small: list[str] = []  # this run's parts not yet merged
+        self._small_bytes = 0
         self._mutex = threading.Lock()
         self._check_place()
         self._lock = FileLock(self.path / LOCK)
@@ -165,8 +175,11 @@ class Store:
 
     def parts(self):
         """The stored batches; verifies each one, and puts the index right first."""
-        listed = self._index()
+        in_index = self._index()
         on_disk = {p.name for p in self.path.glob("part-*.npz")}
+        gone = self._superseded(in_index, on_disk)
+        on_disk -= gone
+        listed = {k: e for k, e in in_index.items() if k not in gone}
         missing = sorted(set(listed) - on_disk)
         if missing:
             lost = sum(listed[m]["count"] for m in missing)
@@ -194,7 +207,7 @@ class Store:
             seen[idx] = True
             kept.append({"name": name, "count": int(idx.size), "sha256": arrays["sha256"]})
             yield _Part(arrays)
-        if set(listed) != {e["name"] for e in kept}:  # missing or unlisted parts
+        if set(in_index) != {e["name"] for e in kept}:  # missing, unlisted or merged
             _atomic_write(self.path / INDEX, "".join(json.dumps(e) + "\n" for e in kept))
 
     def _read(self, name: str, entry: dict | None) -> dict:
@@ -218,6 +231,24 @@ class Store:
         arrays["sha256"] = actual
         return arrays
 
+    def _superseded(self, listed: dict, on_disk: set) -> set:
+        """Small parts still on disk that a whole merged part holds (a crash during a
+        merge): deleted, after the merged part's checksum is verified."""
+        gone = set()
+        for name in sorted(n for n in on_disk if _merged(n)):
+            try:
+                with np.load(self.path / name, allow_pickle=False) as z:
+                    sources = set(z["merged_from"].tolist())
+            except Exception:  # unreadable: refused as damaged by the full read
+                self._read(name, listed.get(name))
+                sources = set()
+            if sources & on_disk:
+                self._read(name, listed.get(name))  # whole, or StoreMismatch
+                for src in sources & on_disk:
+                    (self.path / src).unlink()
+                gone |= sources & on_disk
+        return gone
+
     def write(self, out) -> None:
         """Write the finished trials of one batch (a `Finished` on the host)."""
         c = int(out.count)
@@ -225,21 +256,63 @@ class Store:
             return
         arrays = {k: np.asarray(getattr(out, k))[:c] for k in FIELDS if k != "features"}
         arrays |= {k: a[:c] for k, a in record.named(out.features, "features.").items()}
-        digest = checksum(arrays)
         with self._mutex:
-            name = f"part-{self._run}-{self._seq:06d}.npz"
-            self._seq += 1
-        with _sigint_held():
-            tmp = self.path / (name + ".tmp")
-            with open(tmp, "wb") as fh:
-                np.savez(fh, **arrays, sha256=np.array(digest))
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.path / name)
-            with open(self.path / INDEX, "a") as fh:
-                fh.write(json.dumps({"name": name, "count": c, "sha256": digest}) + "\n")
-                fh.flush()
-                os.fsync(fh.fileno())
+            name = self._next_name("")
+            with _sigint_held():
+                self._write_part(name, arrays)
+            self._small.append(name)
+            self._small_bytes += sum(a.nbytes for a in arrays.values())
+            if self._small_bytes >= defaults.STORE_COMPACT_BYTES:
+                self._merge(self._small)
+                self._small, self._small_bytes = [], 0
+
+    def compact(self) -> None:
+        """Merge every small part of the store (this run's and those a stopped run
+        left) into one; called at the end of a run."""
+        with self._mutex:
+            small = sorted(n for n in self._index() if not _merged(n))
+            if len(small) > 1:
+                self._merge(small)
+            self._small, self._small_bytes = [], 0
+
+    def _next_name(self, kind: str) -> str:
+        name = f"part-{self._run}-{kind}{self._seq:06d}.npz"
+        self._seq += 1
+        return name
+
+    def _write_part(self, name: str, arrays: dict) -> None:
+        """A part, synced and renamed into place, then its index line appended."""
+        digest = checksum(arrays)
+        tmp = self.path / (name + ".tmp")
+        with open(tmp, "wb") as fh:
+            np.savez(fh, **arrays, sha256=np.array(digest))
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, self.path / name)
+        with open(self.path / INDEX, "a") as fh:
+            fh.write(json.dumps({"name": name, "count": len(arrays["idx"]), "sha256": digest}))
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    def _merge(self, names: list[str]) -> None:
+        """`names` (listed small parts) as one merged part; see the module docstring."""
+        listed = self._index()
+        parts = [self._read(n, listed[n]) for n in names]
+        keys = [k for k in parts[0] if k != "sha256"]
+        arrays = {k: np.concatenate([p[k] for p in parts]) for k in keys}
+        arrays["merged_from"] = np.array(names)
+        merged = self._next_name("c")
+        self._write_part(merged, arrays)
+        kept = [e for n, e in self._index().items() if n not in set(names)]
+        _atomic_write(self.path / INDEX, "".join(json.dumps(e) + "\n" for e in kept))
+        for n in names:
+            (self.path / n).unlink()
+
+
+def _merged(name: str) -> bool:
+    """A merged part's name: `part-<run>-c<seq>.npz`."""
+    return name.rsplit("-", 1)[-1].startswith("c")
 
 
 def _read_index(path: Path) -> dict[str, dict]:

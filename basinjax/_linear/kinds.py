@@ -31,7 +31,7 @@ from .._identify.attractor import Attractor, Kind
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
-from . import floquet, lyapunov
+from . import floquet, focus, lyapunov
 
 
 def _zero(tol: float, s: Settings, value: float, error: float) -> bool:
@@ -97,8 +97,16 @@ def _first_return(model: ODEModel, s: Settings, y0) -> float:
     far = np.flatnonzero(d > 0.5 * d.max())
     if not far.size:
         return math.nan
+    # The orbit passes through y0 once a period, so some step is within a step's
+    # length of it: the first such step after leaving, then the closest next to it.
+    # (The closest return over all `orbit_blocks` is often a multiple of the period.)
     tail = d[far[0] :]
-    return float((far[0] + np.argmin(tail) + 1) * s.dt)
+    stride = float(np.max(np.abs(np.asarray(lay.wrap(ys[1:] - ys[:-1])))))
+    near = np.flatnonzero(tail <= max(stride, tail.min()))
+    k = near[0]
+    while k + 1 < len(tail) and tail[k + 1] < tail[k]:
+        k += 1
+    return float((far[0] + k + 1) * s.dt)
 
 
 def _period_time(model: ODEModel, s: Settings, desc: Attractor, rep, orbit: dict | None):
@@ -133,9 +141,15 @@ def _regular(model: ODEModel, s: Settings, desc: Attractor, rep, orbit: dict | N
         result = floquet.refine_orbit(model, rep, max(int(desc.period), 1), settings=s)
     else:
         guess, T = _period_time(model, s, desc, rep, orbit)
-        if not T > 0:
+        result = None
+        if T > 0:
+            result = floquet.refine_orbit(
+                model, guess, max(int(desc.period), 1), time=T, settings=s
+            )
+        if result is None or not result.converged:  # no orbit there: a slow focus?
+            desc = focus.settled_focus(model, s, desc, rep) or desc
+        if result is None or desc.kind == Kind.FIXED_POINT:
             return desc
-        result = floquet.refine_orbit(model, guess, max(int(desc.period), 1), time=T, settings=s)
     changes = dict(
         multipliers=result.multipliers.tolist(),
         eigenvalues=result.eigenvalues.tolist(),

@@ -149,6 +149,7 @@ def basin_stability(
         precision,
         parallel=store is not None or client is not None,
     )
+    check_client(client)
     check_memory(n, per_trial_bytes(model, keep_trials), keep_trials)
     s = resolve_settings(model, settings)
     dtype = as_dtype(s.dtype)
@@ -217,6 +218,16 @@ def _checked(model, ranges, n, seed, keep_trials, precision, *, parallel: bool):
         if parallel:
             raise ValueError("`precision` cannot be combined with `store` or `client` yet.")
     return low, high, n, seed, precision
+
+
+def check_client(client) -> None:
+    """`client` is None or a Dask client (anything with `map` and `gather`)."""
+    methods = ("map", "gather")
+    if client is not None and not all(callable(getattr(client, a, None)) for a in methods):
+        raise TypeError(
+            "`client` must be a dask.distributed.Client, e.g. Client('tcp://host:8786'); "
+            f"got {type(client).__name__} {client!r}."
+        )
 
 
 def _after_run(model, s, out, n: int, attrs: dict):

@@ -136,6 +136,8 @@ def run(
             run_on_cluster(client, job, list(queues), take, bar)
         else:
             run_local(job, queues, devices, y0_all=y0_all, take=take, bar=bar, collect=collect)
+    if store is not None:
+        store.compact()  # a few files, not one per batch
     if keep_trials:
         _fill(y0_all, job)
     return finish(model, s, collect, y0_all)

@@ -4,8 +4,8 @@
 (reusing the trials already done) until every attractor's interval has a half-width
 of at most `h`, or the budget `n` is reached. Stopping when an interval looks narrow
 enough biases naive intervals: the rule would stop preferentially on samples whose
-estimate happens to give a narrow interval. Here look `k` (k = 0, 1, ...) uses Wilson
-intervals at level 1 - alpha / 2^(k+1), with alpha = 1 - confidence. The error
+estimate happens to give a narrow interval. Here look `k` (k = 0, 1, ...) uses
+Clopper-Pearson intervals at level 1 - alpha / 2^(k+1), with alpha = 1 - confidence. The error
 probabilities of all looks sum to at most alpha (Bonferroni), so the interval
 reported at whatever look the rule stops has coverage of at least `confidence`,
 for every attractor. The price: at the k-th look the interval is computed at a
@@ -19,11 +19,11 @@ from collections.abc import Callable
 import numpy as np
 
 from .. import defaults
-from .._io.intervals import wilson
+from .._io.intervals import exact
 
 
 def look_level(k: int, confidence: float) -> float:
-    """Confidence level of the Wilson intervals at look k."""
+    """Confidence level of the intervals at look k."""
     return 1.0 - (1.0 - confidence) / 2 ** (k + 1)
 
 
@@ -36,8 +36,8 @@ def looks(n0: int, n_max: int) -> list[int]:
 
 
 def half_width(counts: np.ndarray, n: int, level: float) -> float:
-    """The largest Wilson half-width over the categories."""
-    low, high = wilson(counts, n, level)
+    """The largest Clopper-Pearson half-width over the categories."""
+    low, high = exact(counts, n, level)
     return float(np.max((high - low) / 2))
 
 
@@ -70,6 +70,9 @@ class Kept:
 
     def write(self, out) -> None:
         self._parts.append(out)
+
+    def compact(self) -> None:
+        """Nothing to merge in memory (a store merges its parts at a run's end)."""
 
 
 def check_precision(precision) -> float:

@@ -8,7 +8,10 @@ the step resolves the motion, and that the trials stay on the set. Up to
   attractor, the irregular motion was the step's (chatter at a stiff switch); the
   entry becomes `irregular` with a `kind_note`, and the hint names the step, which
   has just been seen to work on them;
-- **chaotic entries, observed 4x longer** (`observe_after` x 4): a trial on a chaotic
+- **chaotic entries, observed 4x longer** (`observe_after` x 4; also entries whose
+  trials were observed as irregular motion but whose representative's exponents
+  called them regular, as a saddle's representative that escaped during the
+  Lyapunov run makes them: Lorenz at r = 23.5): a trial on a chaotic
   attractor never leaves it. Where at least `defaults.TRANSIENT_ESCAPES` of them
   then leave it for a regular attractor, the set is a chaotic *transient* (a chaotic
   saddle, as Lorenz below its crisis at r ~ 24.06): the entry's kind becomes
@@ -32,6 +35,7 @@ import numpy as np
 
 from .. import defaults
 from .._engine.step import block_steps
+from .._identify import naming
 from .._identify.attractor import Attractor, Kind
 from .._identify.outcome import Outcome
 from .._model import ODEModel
@@ -55,16 +59,48 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
             if len(members) > defaults.FAILED_SHARE * n:
                 hints.append(_impossible(model, s, out.names[k], d, len(members) / n, y0))
             continue
-        if d.kind not in (Kind.CHAOTIC, Kind.QUASIPERIODIC) or not s.recheck or len(y0) < 2:
+        irregular = d.kind in (Kind.CHAOTIC, Kind.QUASIPERIODIC)
+        # Observed as irregular motion but called regular by the representative's
+        # exponents (a saddle's representative that escaped while they were measured).
+        observed = d.std is not None and d.kind != Kind.QUASIPERIODIC
+        if not (irregular or observed) or not s.recheck or len(y0) < 2:
             continue
-        d, hint = _step(model, s, out.names[k], d, y0)
-        if hint is None and d.kind == Kind.CHAOTIC:
+        hint = None
+        if irregular:
+            d, hint = _step(model, s, out.names[k], d, y0)
+        if hint is None and (d.kind == Kind.CHAOTIC or observed):
             d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[chosen])
         descs[k] = d
         # The entry says what the check found; the hint (a warning) only where it matters.
         hints += [hint] if hint and len(members) > defaults.FAILED_SHARE * n else []
+    changed = any(a is not None and a.kind != b.kind for a, b in zip(descs, out.descs, strict=True))
     out.descs = descs
-    return out, hints
+    if not changed:
+        return out, hints
+    before = {id(d): name for d, name in zip(out.descs, out.names, strict=True)}
+    out = _renamed(model, out)
+    after = {before[id(d)]: name for d, name in zip(out.descs, out.names, strict=True)}
+    # A hint begins with the entry's name: the name it has now.
+    renamed = [next((after[o] + h[len(o) :] for o in after if h[len(o) : len(o) + 1] in " :"
+                     and h.startswith(o)), h) for h in hints]  # fmt: skip
+    return out, renamed
+
+
+def _renamed(model: ODEModel, out: Outcome) -> Outcome:
+    """`out` with names that follow the kinds the checks gave (a transient is `T`, not
+    `LC` or `C`), the table reordered to match; unchanged where names would merge."""
+    n_att = len(out.names) - 2
+    names, index = naming.name_table(model, out.descs[:n_att])
+    if len(set(index.tolist())) != n_att:
+        return out
+    order = np.concatenate([np.argsort(index), np.arange(n_att, len(out.names))])
+    new_of = np.argsort(order)  # old index -> new index
+    out.names = names + out.names[n_att:]
+    out.descs = [out.descs[i] for i in order]
+    out.counts, out.representative = out.counts[order], out.representative[order]
+    if out.label is not None:
+        out.label = new_of[out.label]
+    return out
 
 
 def _impossible(model, s, name: str, d: Attractor, share: float, y0) -> str:

@@ -5,6 +5,16 @@ when the code is restructured (issue #20: "behaviour unchanged, bit for bit").
 as a netCDF file beside this one; `tests/test_golden.py` runs them again and compares
 every recorded variable and coordinate exactly. Only the package versions in the
 attributes are left out of the comparison.
+
+Re-recorded on purpose (a behaviour change, not a refactor), with what changed:
+- `driven_pendulum`, `lorenz_24_5` (ninth session): the extremes of autonomous models
+  are interpolated between steps (`_engine.rk4.extremes`), so that van der Pol's limit
+  cycle settles. Labels, counts and kinds identical to the earlier files; trials settle
+  sooner (mean blocks 73.6 -> 71.7 and 1724.7 -> 1703.5) and the orbit extremes moved
+  by up to the old sampling error.
+- all but `grid` and `uncertainty` (ninth session): Clopper-Pearson intervals by
+  default (`defaults.INTERVAL`). Only `ci_low` and `ci_high` differed from the files
+  recorded an hour earlier; every other variable and coordinate identical.
 """
 
 import pathlib
