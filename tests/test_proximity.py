@@ -16,7 +16,6 @@ integrators part within ~40 time units.)
 
 import jax
 import numpy as np
-import pytest
 
 import basinjax as bj
 from basinjax._run import probes, proximity

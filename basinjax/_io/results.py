@@ -10,7 +10,8 @@ measured, attrs are provenance for people):
   1 unresolved, 2 diverged, 3 near: placed on an attractor by proximity), `blocks`
   (blocks integrated);
 - per attractor: `count`, `probability`, `stderr`, `ci_low`, `ci_high` (Clopper-Pearson
-  interval at `confidence`, `defaults.INTERVAL`), `kind`, `period`, `winding_<angle>`, `representative`,
+  interval at `confidence`, `defaults.INTERVAL`), `kind`, `period`, `winding_<angle>`,
+  `representative`,
   `orbit_min`, `orbit_max` (attractor, state); with the linear analysis
   `lyapunov_max`, `lyapunov_error`, `multiplier_max`, `multiplier_real/imag`,
   `eigenvalue_real/imag` (attractor, mode), `stable`, `newton_residual`;
