@@ -16,6 +16,7 @@ from ._analysis.conditional import compactness as compactness
 from ._analysis.conditional import density_2d as density_2d
 from ._analysis.conditional import histogram_1d as histogram_1d
 from ._analysis.continuation import continuation as continuation
+from ._analysis.convergence import check_convergence as check_convergence
 from ._analysis.grids import attractor_names as attractor_names
 from ._analysis.grids import basins_grid as basins_grid
 from ._analysis.grids import classify as classify
@@ -67,6 +68,7 @@ __all__ = [
     "StoreMismatch",
     "attractor_names",
     "basin_entropy",
+    "check_convergence",
     "compactness",
     "continuation",
     "fractal_test",

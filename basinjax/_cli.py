@@ -74,6 +74,12 @@ def _add_run(sub) -> None:
         metavar="DIR",
         help="write finished trials to DIR as they complete; rerun the same command to resume",
     )
+    run.add_argument(
+        "--check",
+        action="store_true",
+        help="after the run, re-run 200 of its trials with the step halved, the transient "
+        "and the budget doubled, and print whether the shares hold (check_convergence)",
+    )
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
 
@@ -156,7 +162,27 @@ def _run(args) -> int:
         f"{done} trials integrated in {elapsed:.1f} s ({done / elapsed:.0f} trials/s){resumed}; "
         f"wrote {output}"
     )
+    if args.check:
+        print(_convergence(basinjax.check_convergence(model, res, progress=not args.no_progress)))
     return 0
+
+
+def _convergence(report) -> str:
+    """The convergence report as lines: per check, what it changed and each share."""
+    verdict = "converged" if report.attrs["converged"] else "NOT converged"
+    lines = [f"convergence ({report.attrs['trials']} trials re-run): {verdict}"]
+    for check in report.check.values:
+        row = report.sel(check=check)
+        before, after, p = row.share.values, row.share_check.values, row.p_value.values
+        shares = ", ".join(
+            f"{a} {b:.3f}->{c:.3f}{' *' if q < report.attrs['alpha'] else ''}"
+            for a, b, c, q in zip(report.attractor.values, before, after, p, strict=True)
+        )
+        lines.append(f"  {check} ({report.attrs[f'check_{check}']}): {shares}")
+    if report.attrs["new"]:
+        lines.append(f"  new attractors: {report.attrs['new']}")
+    lines.append(f"  * share changed at p < {report.attrs['alpha']:.2g} (McNemar, exact)")
+    return "\n".join(lines)
 
 
 def _default_output(case: str) -> str:

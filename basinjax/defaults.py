@@ -387,3 +387,9 @@ the last place of the run's dtype at the coordinate's magnitude where that is la
 float32 it takes over above |x| ~ 1.3 (64 ulps = 7.6e-6 relative); van der Pol scaled
 to amplitude 600 settles on its limit cycle with it (8% of trials without, all
 with). In float64 it takes over only above |x| ~ 7e8, so float64 runs are unchanged."""
+
+CONVERGENCE_TRIALS = 200
+"""Trials `check_convergence` runs again per check. Paired, a share moves only by
+trials that change attractor: with 4 categories and 3 checks (Bonferroni level
+0.05 / 12 = 0.0042), McNemar's exact test flags a one-way move of 9 of 200 trials
+(4.5%, p = 0.0039); three checks of 200 trials cost about as much as a run of 600."""

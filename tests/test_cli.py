@@ -99,3 +99,14 @@ def test_plot_of_a_foreign_file_is_a_clear_error(tmp_path, capsys):
     foreign.write_bytes(b"not netcdf")
     assert cli.main(["plot", str(foreign)]) == 2
     assert "is not a basinjax result" in capsys.readouterr().err
+
+
+def test_run_with_check_prints_the_convergence_report(tmp_path, capsys):
+    out = tmp_path / "r.nc"
+    argv = ["run", "--case", "pendulum", "-n", "64", "-o", str(out), "--no-progress", "--check"]
+    assert cli.main(argv) == 0
+    text = capsys.readouterr().out
+    assert "convergence (64 trials re-run): converged" in text
+    # The pendulum case runs at dt = 0.1 with max_blocks = 1500: each check doubles one.
+    assert "  step (dt=0.05): FP " in text and "  budget (max_blocks=3000): " in text
+    assert re.search(r"LC (0\.\d+)->\1", text)  # the same share, trial for trial

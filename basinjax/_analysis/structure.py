@@ -16,8 +16,12 @@
   against all the others merged has a boundary; the basins are Wada when these
   boundaries are one and the same set, seen at a resolution of `radius` points.
 
-Labels named `unresolved` on a `basins_grid` result are left out of every measure
-(no basin there); `diverged` counts as a basin (escape is a final state).
+Points labelled `unresolved` on a `basins_grid` result count as a basin of their own
+by default (`unresolved="basin"`, as Attractors.jl counts them): where the method
+failed on a boundary, leaving them out (`unresolved="drop"`) would hide the boundary
+and bias `Sbb` and alpha low. Every result says how many there were
+(`attrs["unresolved_share"]`), with a warning above `defaults.FAILED_SHARE`.
+`diverged` always counts as a basin (escape is a final state).
 """
 
 import numpy as np
@@ -25,6 +29,7 @@ import xarray as xr
 
 from .. import defaults
 from .._status import UNRESOLVED
+from .._validate import warn_user
 
 # Boundary basin entropy of a smooth boundary between two basins, seen in random
 # balls (Puy et al. 2021, Table 1, d = 1 ... 5); beyond 5 their fit 0.898 d^-0.4995.
@@ -46,9 +51,15 @@ def fit_power_law(x, y, weights=None) -> tuple[float, float]:
     return slope, float(np.sqrt(np.sum(resid**2) / dof / sxx))
 
 
-def _labels(grid, check: bool = True) -> tuple[np.ndarray, list[str] | None]:
-    """Int labels with -1 where there is no basin, and the names if the grid has them;
-    `check`: refuse a grid with no basin at all."""
+UNRESOLVED_CHOICES = ("basin", "drop")
+
+
+def _labels(grid, check: bool = True, unresolved: str = "basin"):
+    """(int labels with -1 where there is no basin, the names if the grid has them, the
+    share of unresolved points); `unresolved` "basin" keeps them as a label of their
+    own, "drop" makes them -1; `check`: refuse a grid with no basin at all."""
+    if unresolved not in UNRESOLVED_CHOICES:
+        raise ValueError(f"`unresolved` must be one of {UNRESOLVED_CHOICES}; got {unresolved!r}.")
     if isinstance(grid, xr.DataArray):
         values = np.asarray(grid.values)
         names = grid.attrs.get("flag_meanings", "").split() or None
@@ -60,11 +71,22 @@ def _labels(grid, check: bool = True) -> tuple[np.ndarray, list[str] | None]:
             f"got dtype {values.dtype}, shape {values.shape}."
         )
     values = values.astype(np.int64)
+    share = 0.0
     if names is not None and UNRESOLVED in names:
-        values = np.where(values == names.index(UNRESOLVED), -1, values)
+        here = values == names.index(UNRESOLVED)
+        share = float(here.mean())
+        if unresolved == "drop":
+            values = np.where(here, -1, values)
+        if check and share > defaults.FAILED_SHARE:
+            warn_user(
+                f"{share:.1%} of the grid's points are unresolved; they are "
+                + ("left out of" if unresolved == "drop" else "a basin of their own in")
+                + " the measure (`unresolved=`). Where they sit on a boundary the measure "
+                "changes with that choice: settle them (a finer step, a longer budget) first."
+            )
     if check and (values < 0).all():
         raise ValueError("`grid` has no point on an attractor (all unresolved or negative).")
-    return values, names
+    return values, names, share
 
 
 def _check_size(value, name: str, most: int) -> int:
@@ -98,7 +120,9 @@ def _entropy(cells: np.ndarray) -> np.ndarray:
     return np.where(total[:, 0] > 0, h, np.nan)
 
 
-def basin_entropy(grid, box: int = defaults.ENTROPY_BOX) -> xr.Dataset:
+def basin_entropy(
+    grid, box: int = defaults.ENTROPY_BOX, *, unresolved: str = "basin"
+) -> xr.Dataset:
     """Basin entropy `Sb` and boundary basin entropy `Sbb` (Daza et al. 2016).
 
     **Arguments:**
@@ -106,13 +130,14 @@ def basin_entropy(grid, box: int = defaults.ENTROPY_BOX) -> xr.Dataset:
     - `grid`: a `basins_grid` result (1-3 dims) or an int array of labels.
     - `box`: the side of a box, in grid points (default `defaults.ENTROPY_BOX`).
         Values compare between grids only at the same box size in state units.
+    - `unresolved`: "basin" (unresolved points a basin of their own) or "drop".
 
     **Returns:** a Dataset with `Sb`, `Sbb` (nats; at most log of the number of
     basins), `boundary_share` (share of boxes on the boundary: `Sb = boundary_share *
     Sbb`) and `fractal` (`Sbb > log 2`, the sufficient condition; False does not
     prove a smooth boundary, see `fractal_test`).
     """
-    labels, _ = _labels(grid)
+    labels, _, share = _labels(grid, unresolved=unresolved)
     box = _check_size(box, "box", min(labels.shape))
     h = _entropy(_boxes(labels, box))
     h = h[np.isfinite(h)]
@@ -125,7 +150,8 @@ def basin_entropy(grid, box: int = defaults.ENTROPY_BOX) -> xr.Dataset:
             "boundary_share": ((), float(boundary.mean()), {"long_name": "boxes on a boundary"}),
             "fractal": ((), bool(sbb > np.log(2)), {"long_name": "Sbb > log 2"}),
         },
-        attrs={"box": box, "boxes": len(h), "method": "basin_entropy (Daza et al. 2016)"},
+        attrs={"box": box, "boxes": len(h), "method": "basin_entropy (Daza et al. 2016)",
+               "unresolved": unresolved, "unresolved_share": share},  # fmt: skip
     )
 
 
@@ -146,6 +172,8 @@ def fractal_test(
     radius: int = defaults.FRACTAL_RADIUS,
     balls: int = defaults.FRACTAL_BALLS,
     seed: int = 0,
+    *,
+    unresolved: str = "basin",
 ) -> xr.Dataset:
     """Is the boundary fractal at this scale? (Puy et al. 2021.)
 
@@ -158,7 +186,7 @@ def fractal_test(
 
     **Returns:** a Dataset with `Sbb`, `stderr`, `smooth_Sbb` and `fractal` (bool).
     """
-    labels, _ = _labels(grid)
+    labels, _, share = _labels(grid, unresolved=unresolved)
     radius = _check_size(radius, "radius", (min(labels.shape) - 1) // 2)
     balls = _check_size(balls, "balls", 10**7)
     d = labels.ndim
@@ -186,8 +214,8 @@ def fractal_test(
             "smooth_Sbb": ((), smooth, {"long_name": "Sbb of a smooth boundary"}),
             "fractal": ((), bool(fractal), {"long_name": "fractal at this radius"}),
         },
-        attrs={"radius": radius, "balls": balls, "seed": seed,
-               "method": "fractal_test (Puy et al. 2021)"},
+        attrs={"radius": radius, "balls": balls, "seed": seed, "unresolved": unresolved,
+               "unresolved_share": share, "method": "fractal_test (Puy et al. 2021)"},
     )  # fmt: skip
 
 
@@ -204,7 +232,7 @@ def _differing(labels: np.ndarray, k: int) -> tuple[int, int]:
     return differ, total
 
 
-def uncertainty_exponent_grid(grid, steps=None) -> xr.Dataset:
+def uncertainty_exponent_grid(grid, steps=None, *, unresolved: str = "basin") -> xr.Dataset:
     """Uncertainty exponent alpha and boundary dimension D = d - alpha, on a grid.
 
     The pairs are grid points `k` steps apart along each axis (the perturbation of
@@ -224,7 +252,7 @@ def uncertainty_exponent_grid(grid, steps=None) -> xr.Dataset:
     on log step and its least-squares error) and `dimension`. A step in state units
     is the grid spacing times `step`.
     """
-    labels, _ = _labels(grid)
+    labels, _, share = _labels(grid, unresolved=unresolved)
     if steps is None:
         steps = [2**i for i in range(max(4, int(np.log2(min(labels.shape) / 16)) + 1))]
     steps = [_check_size(k, "steps", min(labels.shape) // 2) for k in steps]
@@ -235,9 +263,10 @@ def uncertainty_exponent_grid(grid, steps=None) -> xr.Dataset:
     if (f <= 0).any():
         raise ValueError("`grid` has no two neighbouring points in different basins.")
     alpha, se = fit_power_law(np.array(steps, float), f)
-    return _exponent_dataset(
+    ds = _exponent_dataset(
         "step", np.array(steps), f, alpha=alpha, se=se, d=labels.ndim, method="grid pairs"
     )
+    return ds.assign_attrs(unresolved=unresolved, unresolved_share=share)
 
 
 def _exponent_dataset(dim, scale, f, *, alpha, se, d, method, extra=None) -> xr.Dataset:
@@ -256,7 +285,9 @@ def _exponent_dataset(dim, scale, f, *, alpha, se, d, method, extra=None) -> xr.
     )
 
 
-def wada_test(grid, max_radius: int = defaults.WADA_MAX_RADIUS) -> xr.Dataset:
+def wada_test(
+    grid, max_radius: int = defaults.WADA_MAX_RADIUS, *, unresolved: str = "basin"
+) -> xr.Dataset:
     """The Wada property by the merging method (Daza et al. 2018).
 
     Merge all basins but one: the boundary of what is left is the set of points within
@@ -275,7 +306,7 @@ def wada_test(grid, max_radius: int = defaults.WADA_MAX_RADIUS) -> xr.Dataset:
     """
     from scipy import ndimage  # here, not at `import basinjax`
 
-    labels, names = _labels(grid)
+    labels, names, share = _labels(grid, unresolved=unresolved)
     max_radius = _check_size(max_radius, "max_radius", (min(labels.shape) - 1) // 2)
     codes = np.unique(labels[labels >= 0])
     if len(codes) < 3:
@@ -298,5 +329,6 @@ def wada_test(grid, max_radius: int = defaults.WADA_MAX_RADIUS) -> xr.Dataset:
             "basins": ((), len(codes), {"long_name": "basins tested"}),
         },
         coords={"radius": radii},
-        attrs={"tested": " ".join(tested), "method": "wada_test (merging, Daza et al. 2018)"},
+        attrs={"tested": " ".join(tested), "method": "wada_test (merging, Daza et al. 2018)",
+               "unresolved": unresolved, "unresolved_share": share},  # fmt: skip
     )

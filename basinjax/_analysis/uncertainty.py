@@ -25,24 +25,25 @@ from .. import defaults
 from .._float64 import float64
 from .._model import ODEModel
 from .._validate import check_positive_int, check_ranges, check_seed, coordinate_mask, warn_user
-from .structure import _exponent_dataset, _labels, fit_power_law
+from .structure import UNRESOLVED_CHOICES, _exponent_dataset, _labels, fit_power_law
 
 
-def _labeller(system, names, progress, settings) -> Callable[[np.ndarray], np.ndarray]:
-    """points -> labels, -1 where there is no attractor (unresolved)."""
+def _labeller(system, names, progress, settings, unresolved="basin"):
+    """points -> (labels, -1 where there is no attractor; unresolved share)."""
     if isinstance(system, ODEModel):
         from .grids import classify
 
         def label(points):
             da = classify(system, points, progress=progress, **settings)
-            labels, _ = _labels(da, check=False)  # all unresolved: a NaN fit, not an error
-            return labels
+            # all unresolved: a NaN fit, not an error
+            labels, _, share = _labels(da, check=False, unresolved=unresolved)
+            return labels, share
 
         return label
     if callable(system):
         if settings:
             raise TypeError(f"settings {sorted(settings)} apply to an ODEModel only.")
-        return lambda points: _integer_labels(system(points), len(points))
+        return lambda points: (_integer_labels(system(points), len(points)), 0.0)
     raise TypeError(f"`system` must be an ODEModel or a function points -> labels; got {system!r}.")
 
 
@@ -92,6 +93,7 @@ def uncertainty_exponent(
     epsilons=defaults.UNCERTAINTY_EPSILONS,
     perturb=None,
     seed: int = 0,
+    unresolved: str = "basin",
     progress: bool = True,
     **settings,
 ) -> xr.Dataset:
@@ -109,6 +111,9 @@ def uncertainty_exponent(
     - `perturb`: the coordinates to perturb (default: every varied one). Perturbing
         two, with the others still drawn at random, measures how tangled the basins
         are along that pair of coordinates, as the paper's 2-D density plots show.
+    - `unresolved`: "basin" (an unresolved end is a basin of its own, as
+        Attractors.jl counts it) or "drop" (pairs with one left out, which biases f
+        low where the unresolved points sit on the boundary).
     - `**settings`: as for `basin_stability` (ODEModel only).
 
     **Returns:** a Dataset over `epsilon` with `uncertain` (share of uncertain pairs),
@@ -125,11 +130,19 @@ def uncertainty_exponent(
     eps = np.asarray(epsilons, float)
     if eps.ndim != 1 or len(np.unique(eps)) < 3 or not ((eps > 0) & (eps < 1)).all():
         raise ValueError(f"`epsilons` must hold at least 3 distinct sizes in (0, 1); got {eps}.")
+    if unresolved not in UNRESOLVED_CHOICES:
+        raise ValueError(f"`unresolved` must be one of {UNRESOLVED_CHOICES}; got {unresolved!r}.")
     varied = coordinate_mask(perturb, names, allowed=high > low)
-    label = _labeller(system, names, progress, settings)
+    label = _labeller(system, names, progress, settings, unresolved)
     start, partner = _pairs(seed, pairs, low, high, eps, varied)
     d = start.shape[-1]
-    both = label(np.concatenate([start.reshape(-1, d), partner.reshape(-1, d)]))
+    both, share = label(np.concatenate([start.reshape(-1, d), partner.reshape(-1, d)]))
+    if share > defaults.FAILED_SHARE:
+        warn_user(
+            f"{share:.1%} of the pairs' ends are unresolved; they are "
+            + ("left out" if unresolved == "drop" else "a basin of their own")
+            + " (`unresolved=`): settle them (a finer step, a longer budget) first."
+        )
     a, b = both[: start[..., 0].size], both[start[..., 0].size :]
     a, b = a.reshape(len(eps), pairs), b.reshape(len(eps), pairs)
     ok = (a >= 0) & (b >= 0)
@@ -153,5 +166,6 @@ def uncertainty_exponent(
     ds = _exponent_dataset(
         "epsilon", eps, f, alpha=alpha, se=se, d=d_varied, method="random pairs", extra=extra
     )
-    ds.attrs.update(seed=seed, pairs_per_size=pairs, perturbed=" ".join(np.array(names)[varied]))
+    ds.attrs.update(seed=seed, pairs_per_size=pairs, perturbed=" ".join(np.array(names)[varied]),
+                    unresolved=unresolved, unresolved_share=share)  # fmt: skip
     return ds
