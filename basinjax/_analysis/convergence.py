@@ -17,6 +17,8 @@ share changes at the Bonferroni level over every (check, category) and no re-run
 finds an attractor the result does not have, or gives an attractor another kind.
 """
 
+import warnings
+
 import jax.random as jr
 import numpy as np
 import xarray as xr
@@ -79,9 +81,15 @@ def _variants(model: ODEModel, s: Settings) -> dict[str, Settings]:
 
 
 def _rerun(model: ODEModel, s: Settings, y0: np.ndarray, progress: bool) -> xr.Dataset:
+    """The trials from `y0` as `basin_stability` runs them: the run, then its post-passes
+    (proximity, features, rechecks), so that the re-run is judged as the result was."""
+    from .._run.basin_stability import _after_run
+
     out: Outcome = driver.run(model, s, lambda idx: y0[idx], len(y0), progress=progress,
                               description="convergence")  # fmt: skip
-    return results.build(model, s, out, {})
+    with warnings.catch_warnings():  # the re-run's own hints: the report says what matters
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return results.build(model, s, *_after_run(model, s, out, len(y0), {}))
 
 
 def _named_as(base: xr.Dataset, res: xr.Dataset, scale: np.ndarray):
@@ -153,7 +161,9 @@ def check_convergence(
 
     **Returns:** a Dataset over (`check`, `attractor`): `share` (on the subsample, as
     run), `share_check` (re-run), `change`, `z`, `p_value` (McNemar, exact),
-    `kind_check` (the kind the re-run gives, "" where it has none); attrs
+    `kind_check` (the matched attractor's kind in the re-run, "" where none matched:
+    attractors match only one of their kind, so a changed kind shows as the attractor
+    gone and a new one); attrs
     `converged` (1/0), `alpha` (the Bonferroni level used), `new` (attractors a check
     found that the result lacks, with their trials) and `trials`.
     """
@@ -189,9 +199,9 @@ def check_convergence(
 
 def _report(result, names, base, table, p_value, kind_check, new, trials):
     alpha = 0.05 / (len(CHECKS) * len(names))
-    kinds = result.kind.values
-    changed = (kind_check != "") & (kind_check != kinds[None, :])
-    converged = not (np.any(p_value < alpha) or changed.any() or new)
+    # Attractors pair only with one of their kind: a kind that changed shows as the
+    # attractor gone (its share) and a new one (`new`).
+    converged = not (np.any(p_value < alpha) or new)
     dims = ("check", "attractor")
     share = np.array([np.mean(base == n) for n in names])
     return xr.Dataset(

@@ -13,8 +13,8 @@ another attractor: an upper bound on the true minimum, which it approaches to
 of another basin thinner than `radius / defaults.SHOCK_RADII` between scan points can be missed).
 
 Each run holds the unkicked state too, and a kick is fatal when its label differs
-from that state's in the same run (names are per run), is not `unresolved` or
-`diverged`, and is not a saddle (`stable` 0: a kick that lands exactly on an unstable
+from that state's in the same run (names are per run), is not `unresolved`, and
+is not a saddle (`stable` 0: a kick that lands exactly on an unstable
 equilibrium stays there, but no neighbouring kick does). The reported `origin` and
 `destination` come from one last run of the state and the shock together, with the
 destination's representative state (`destination_state`), which identifies it across
@@ -49,7 +49,7 @@ def _search(model, state, dirs, top: float, rounds: int, settings):
         kicked = (state + radii[..., None] * dirs[:, None, :]).reshape(-1, len(state))
         labels, saddles, _ = _classified(model, np.concatenate([state[None], kicked]), settings)
         origin, labels = labels[0], labels[1:].reshape(radii.shape)
-        fatal = (labels != origin) & ~np.isin(labels, [UNRESOLVED, DIVERGED, *saddles])
+        fatal = (labels != origin) & ~np.isin(labels, [UNRESOLVED, *saddles])
         first = np.argmax(fatal, axis=1)
         found = fatal.any(axis=1) & live
         lo = np.where(found & (first > 0), radii[rows, first - 1], lo)

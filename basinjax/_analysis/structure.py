@@ -17,7 +17,8 @@
   boundaries are one and the same set, seen at a resolution of `radius` points.
 
 Points labelled `unresolved` on a `basins_grid` result count as a basin of their own
-by default (`unresolved="basin"`, as Attractors.jl counts them): where the method
+by default (`unresolved="basin"`, as Attractors.jl counts them; `wada_test` excepted,
+see there): where the method
 failed on a boundary, leaving them out (`unresolved="drop"`) would hide the boundary
 and bias `Sbb` and alpha low. Every result says how many there were
 (`attrs["unresolved_share"]`), with a warning above `defaults.FAILED_SHARE`.
@@ -84,7 +85,7 @@ def _labels(grid, check: bool = True, unresolved: str = "basin"):
                 + " the measure (`unresolved=`). Where they sit on a boundary the measure "
                 "changes with that choice: settle them (a finer step, a longer budget) first."
             )
-    if check and (values < 0).all():
+    if check and ((values < 0).all() or share == 1.0):
         raise ValueError("`grid` has no point on an attractor (all unresolved or negative).")
     return values, names, share
 
@@ -286,7 +287,7 @@ def _exponent_dataset(dim, scale, f, *, alpha, se, d, method, extra=None) -> xr.
 
 
 def wada_test(
-    grid, max_radius: int = defaults.WADA_MAX_RADIUS, *, unresolved: str = "basin"
+    grid, max_radius: int = defaults.WADA_MAX_RADIUS, *, unresolved: str = "drop"
 ) -> xr.Dataset:
     """The Wada property by the merging method (Daza et al. 2018).
 
@@ -300,6 +301,10 @@ def wada_test(
     between is the share of the boundary that is not Wada. The basins are called
     Wada when `mismatch` at `max_radius` is below `defaults.WADA_MISMATCH`. Points
     within `r` of the grid's edge are left out (their neighbourhood is cut).
+
+    `unresolved` is "drop" here by default: unresolved points lie on boundaries, so
+    counted as a basin they would be near every boundary point and make any two
+    basins look Wada; their share is in the attrs all the same.
 
     **Returns:** a Dataset over `radius` with `mismatch`, and `wada` (bool) and
     `basins` (how many were tested). Needs three basins or more.

@@ -106,6 +106,8 @@ def intervals(
         covered at once with probability >= `confidence` (Bonferroni over them),
         instead of each one on its own.
     """
+    import xarray as xr
+
     from .._validate import is_real
 
     if "count" not in getattr(result, "data_vars", ()) or "attractor" not in result["count"].dims:
@@ -114,8 +116,17 @@ def intervals(
         raise ValueError(f"`confidence` must be in (0, 1); got {confidence!r}.")
     if not isinstance(simultaneous, bool):
         raise TypeError(f"`simultaneous` must be True or False; got {simultaneous!r}.")
+    if "confidence_per_look" in result.attrs:
+        from .._validate import warn_user
+
+        warn_user(
+            "`result` was run with `precision=`: its intervals are at the level of the look "
+            "it stopped at; these are at `confidence` only, without that correction."
+        )
+    order = result["count"].dims
     count = result["count"].transpose(..., "attractor")
     n = count.values.sum(axis=-1, keepdims=True)
     k = count.sizes["attractor"] if simultaneous else None
     new = probability_vars(count.values, n, count.dims, confidence, method, k)
-    return result.assign({v: new[v] for v in ("ci_low", "ci_high")}).transpose(*result.dims)
+    made = {v: xr.Variable(*new[v]).transpose(*order) for v in ("ci_low", "ci_high")}
+    return result.assign(made)

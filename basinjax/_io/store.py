@@ -100,6 +100,7 @@ class Store:
         self._seq = 0
         self._small: list[str] = []  # this run's parts not yet merged
         self._small_bytes = 0
+        self._merging_failed = False
         self._mutex = threading.Lock()
         self._check_place()
         self._lock = FileLock(self.path / LOCK)
@@ -268,11 +269,18 @@ class Store:
 
     def compact(self) -> None:
         """Merge every small part of the store (this run's and those a stopped run
-        left) into one; called at the end of a run."""
+        left), in merged parts of up to `STORE_COMPACT_BYTES`; called at a run's end."""
         with self._mutex:
-            small = sorted(n for n in self._index() if not _merged(n))
-            if len(small) > 1:
-                self._merge(small)
+            listed = self._index()
+            chunk, size = [], 0
+            for name in sorted(n for n in listed if not _merged(n)):
+                chunk.append(name)
+                size += (self.path / name).stat().st_size
+                if size >= defaults.STORE_COMPACT_BYTES:
+                    self._merge(chunk)
+                    chunk, size = [], 0
+            if chunk:  # the rest, even one: a finished store holds merged parts only
+                self._merge(chunk)
             self._small, self._small_bytes = [], 0
 
     def _next_name(self, kind: str) -> str:
@@ -296,7 +304,27 @@ class Store:
             os.fsync(fh.fileno())
 
     def _merge(self, names: list[str]) -> None:
-        """`names` (listed small parts) as one merged part; see the module docstring."""
+        """`names` (listed small parts) as one merged part; see the module docstring.
+        Best effort: where the merged part cannot be written (a full disk), the small
+        parts stay as they are, whole and listed, and the run goes on."""
+        if self._merging_failed:
+            return
+        try:
+            self._merge_now(names)
+        except OSError as e:
+            # No more merges in this process: a half-done one (its merged part in
+            # place, its sources still listed) is put right when the store is opened.
+            self._merging_failed = True
+            for tmp in self.path.glob("*.tmp"):
+                tmp.unlink(missing_ok=True)
+            warnings.warn(
+                f"`store` {str(self.path)!r}: {len(names)} parts could not be merged ({e}); "
+                "they are kept as they are.",
+                RuntimeWarning,
+                stacklevel=2,
+            )
+
+    def _merge_now(self, names: list[str]) -> None:
         listed = self._index()
         parts = [self._read(n, listed[n]) for n in names]
         keys = [k for k in parts[0] if k != "sha256"]

@@ -57,7 +57,12 @@ def settled_focus(model: ODEModel, s: Settings, desc: Attractor, rep) -> Attract
     off_centre = np.abs(np.asarray(lay.wrap(jnp.asarray(x - (lo + hi) / 2))))
     if not (fp.converged and fp.stable) or np.any(off_centre > (hi - lo) / 2 + s.rest_tol):
         return None  # no stable fixed point inside the orbit's box
-    rate = -float(np.max(np.real(fp.eigenvalues)))
+    # The slowest decay, leaving out a symmetry family's neutral directions (`family`
+    # eigenvalues nearest zero, left out of `stable` too).
+    decay = np.sort(-np.real(fp.eigenvalues))[fp.family or 0 :]
+    rate = float(decay[0]) if len(decay) else 0.0
+    if not rate > 0:
+        return None
     span = float(np.max(hi - lo))
     time = 2 * math.log(max(span, s.rest_tol) / (0.5 * s.rest_tol)) / rate
     per_block = step.block_steps(model, s)

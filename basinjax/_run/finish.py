@@ -7,7 +7,7 @@ import numpy as np
 
 from .. import defaults
 from .._identify import naming
-from .._identify.attractor import Attractor
+from .._identify.attractor import Attractor, Kind
 from .._identify.outcome import Outcome
 from .._identify.record import Layout
 from .._linear import kinds, orbit
@@ -25,7 +25,7 @@ def _same_orbit(model, s, descs: list[Attractor], orbits: list) -> list[int]:
     refined by Newton onto the section: entries with the same period, the same events
     per period and a refined state on the other's section points (to `period_tol`)
     are one orbit."""
-    same = list(range(len(descs)))
+    same = _same_rest(model, s, descs)
     if model.section is None:
         return same
     lay = Layout.of(model)
@@ -38,6 +38,26 @@ def _same_orbit(model, s, descs: list[Attractor], orbits: list) -> list[int]:
                 continue
             gap = np.asarray(lay.wrap(o["section_states"] - np.array(d.refined_state)))
             if np.min(np.max(np.abs(gap), axis=1)) < s.period_tol:
+                same[k] = j
+                break
+    return same
+
+
+def _same_rest(model, s, descs: list[Attractor]) -> list[int]:
+    """Per entry, the first entry that is the same fixed point (itself if none): two
+    whose Newton-refined states agree within `rest_tol` (a trial that settled on the
+    point and one re-described as resting there by `_linear/focus.py`)."""
+    same = list(range(len(descs)))
+    lay = Layout.of(model)
+    for k, d in enumerate(descs):
+        if d.kind != Kind.FIXED_POINT or d.refined_state is None:
+            continue
+        for j in range(k):
+            dj = descs[j]
+            if same[j] != j or dj.kind != Kind.FIXED_POINT or dj.refined_state is None:
+                continue
+            gap = lay.wrap(np.array(d.refined_state) - np.array(dj.refined_state))
+            if np.max(np.abs(gap)) < s.rest_tol:
                 same[k] = j
                 break
     return same

@@ -135,6 +135,8 @@ def _step(model, s, name: str, d: Attractor, y0) -> tuple[Attractor, str | None]
 
 
 def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, str | None]:
+    # An entry its exponents called regular is left only for another kind of attractor.
+    regular = None if d.kind in (Kind.CHAOTIC, Kind.IRREGULAR) else str(d.kind)
     """Observed `LONGER[0]` times longer; where trials leave, longer still, to find an
     observation that ends most of them (the one the hint names). `judged`: the block
     at which each probe was judged on the set in the run: it stayed at least that
@@ -143,7 +145,7 @@ def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, s
     m, block = len(y0), block_steps(model, s).duration
     for times in LONGER:
         after = times * s.observe_after
-        left, blocks = _leave(model, s, y0, after)
+        left, blocks = _leave(model, s, y0, after, regular)
         k = int(left.sum())
         if k < defaults.TRANSIENT_ESCAPES:
             if times == LONGER[0] and k == 0:  # none left: how long it would take, at least
@@ -191,11 +193,18 @@ LONGER = (4, 16)
 16x where some left at 4x (a transient; to find an observation that ends most)."""
 
 
-def _leave(model, s, y0, after: int):
+def _leave(model, s, y0, after: int, kind=None):
     """(left, blocks): which probes settle on a regular attractor when observation
-    starts after `after` blocks, and the blocks each ran."""
+    starts after `after` blocks (one of another kind than `kind`, where given: an entry
+    whose exponents called it regular is not left by trials that settle on its kind),
+    and the blocks each ran."""
     longer = s.replace(
         observe_after=after, max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window)
     )
     probe = probes.run(model, longer, y0)
-    return probes.on_regular(probe), probe.blocks
+    left = probes.on_regular(probe)
+    if kind is not None:
+        kinds = [str(d["kind"]) if d is not None else "" for d in probe.descs]
+        to = np.array(kinds, dtype=object)[probe.label]
+        left = left & (to != kind)
+    return left, probe.blocks
