@@ -188,7 +188,8 @@ def check_convergence(
             kind_check[i, j] = kinds.get(name, "" if name not in FAILURES else name)
         new += [f"{check}: {a[4:]} ({int(np.sum(now == a))} trials)"
                 for a in dict.fromkeys(now) if str(a).startswith("new:")]  # fmt: skip
-    report = _report(result, names, base, table, p_value, kind_check, new, trials)
+    report = _report(result, names, base=base, table=table, p_value=p_value,
+                     kind_check=kind_check, new=new, trials=trials)  # fmt: skip
     changed = {c: {k: v for k, v in v_s.flat().items() if v != s.flat()[k]}
                for c, v_s in variants.items()}  # fmt: skip
     return report.assign_attrs(
@@ -197,7 +198,7 @@ def check_convergence(
     )  # fmt: skip
 
 
-def _report(result, names, base, table, p_value, kind_check, new, trials):
+def _report(result, names, *, base, table, p_value, kind_check, new, trials):
     alpha = 0.05 / (len(CHECKS) * len(names))
     # Attractors pair only with one of their kind: a kind that changed shows as the
     # attractor gone (its share) and a new one (`new`).

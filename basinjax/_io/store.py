@@ -317,12 +317,9 @@ class Store:
             self._merging_failed = True
             for tmp in self.path.glob("*.tmp"):
                 tmp.unlink(missing_ok=True)
-            warnings.warn(
-                f"`store` {str(self.path)!r}: {len(names)} parts could not be merged ({e}); "
-                "they are kept as they are.",
-                RuntimeWarning,
-                stacklevel=2,
-            )
+            warnings.warn(f"`store` {str(self.path)!r}: {len(names)} parts could not be "
+                          f"merged ({e}); they are kept as they are.", RuntimeWarning,
+                          stacklevel=2)  # fmt: skip
 
     def _merge_now(self, names: list[str]) -> None:
         listed = self._index()
@@ -338,8 +335,7 @@ class Store:
             (self.path / n).unlink()
 
 
-def _merged(name: str) -> bool:
-    """A merged part's name: `part-<run>-c<seq>.npz`."""
+def _merged(name: str) -> bool:  # a merged part's name: `part-<run>-c<seq>.npz`
     return name.rsplit("-", 1)[-1].startswith("c")
 
 
