@@ -11,7 +11,6 @@ import sys
 import textwrap
 import time
 import warnings
-from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
@@ -380,14 +379,7 @@ def test_a_crash_during_a_merge_resumes_identically(tmp_path, monkeypatch, stage
 
         monkeypatch.setattr(store_module, "_atomic_write", write)
     else:
-        unlink = Path.unlink
-
-        def delete(path, **k):
-            if path.name.startswith("part-") and path.suffix == ".npz":
-                raise _Crash
-            unlink(path, **k)
-
-        monkeypatch.setattr(Path, "unlink", delete)
+        monkeypatch.setattr(Store, "_delete", lambda self, names: (_ for _ in ()).throw(_Crash()))
     with pytest.raises(_Crash):
         _small(store)
     monkeypatch.undo()

@@ -331,12 +331,14 @@ class Store:
         self._write_part(merged, arrays)
         kept = [e for n, e in self._index().items() if n not in set(names)]
         _atomic_write(self.path / INDEX, "".join(json.dumps(e) + "\n" for e in kept))
-        for n in names:
-            (self.path / n).unlink()
+        self._delete(names)
+
+    def _delete(self, names: list[str]) -> None:  # the merge's last step
+        [(self.path / n).unlink() for n in names]
 
 
 def _merged(name: str) -> bool:  # a merged part's name: `part-<run>-c<seq>.npz`
-    return name.rsplit("-", 1)[-1].startswith("c")
+    return name.rsplit("-", 1)[-1][:1] == "c"
 
 
 def _read_index(path: Path) -> dict[str, dict]:
