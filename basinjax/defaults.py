@@ -132,6 +132,14 @@ the value before it was made per block."""
 LYAPUNOV_Z = 4.0
 """Standard errors beyond which an exponent counts as non-zero."""
 
+LYAPUNOV_KIND_EXPONENTS = 8
+"""Leading Lyapunov exponents computed to decide an irregular entry's kind (more where
+the model's continuous symmetries add zero exponents: 2 + their number). The kind
+reads at most the first 2 + symmetries; the cost is one tangent vector per exponent
+through every step, so the whole spectrum of a 200-node swing grid (400 tangents)
+took 174 s per entry against ~5 s for 8. At 8 every model of up to 8 coordinates
+(all the paper's, the bell, Lorenz) still gets its whole spectrum, as before."""
+
 # --- linear stability ---------------------------------------------------------------------
 
 NEWTON_TOL = 1e-11

@@ -123,6 +123,12 @@ def test_lorenz_largest_exponent_matches_the_published_value_and_is_converged():
     longer = lyapunov.lyapunov_spectrum(lorenz(28.0), warm, blocks=40000)
     assert abs(finer["exponents"][0] - lam[0]) < 0.01
     assert abs(longer["exponents"][0] - lam[0]) < 0.01
+    # The leading exponents alone (`count`: fewer tangent vectors) are the same ones.
+    two = lyapunov.lyapunov_spectrum(lorenz(28.0), warm, blocks=20000, count=2)["exponents"]
+    assert two.shape == (2,) and abs(two[0] - 0.9056) < 0.01
+    np.testing.assert_allclose(two, lam[:2], rtol=0, atol=1e-9)
+    with pytest.raises(ValueError, match="`count`"):
+        lyapunov.lyapunov_spectrum(lorenz(28.0), warm, count=4)
 
 
 def test_a_torus_is_quasiperiodic_with_a_zero_exponent():

@@ -226,6 +226,53 @@ def test_single_node_basin_stability_matches_a_scipy_brute_force_reference():
     print("single-node basin stability", p, "reference", p_ref, "se", se)
 
 
+def _section_states(y0: np.ndarray, node: int, t_skip: float, crossings: int) -> np.ndarray:
+    """Independent of basinjax: scipy DOP853 from `y0` on the test grid; after `t_skip`,
+    the relative state (phases less phi0, wrapped; frequencies) each time the phase of
+    `node` passes that of node 0 (mod 2 pi)."""
+    A = _adjacency()
+
+    def f(t, y):
+        phi, w = y[:N], y[N:]
+        flow = K * (A * np.sin(phi[None, :] - phi[:, None])).sum(axis=1)
+        return np.concatenate([w, POWER - 0.1 * w + flow])
+
+    skip = solve_ivp(f, (0.0, t_skip), y0, method="DOP853", rtol=1e-10, atol=1e-10)
+    y1 = skip.y[:, -1]
+    event = lambda t, y: math.sin((y[node] - y[0]) / 2)  # noqa: E731  (zero at 0 mod 2 pi)
+    sol = solve_ivp(f, (0.0, 200.0), y1, method="DOP853", rtol=1e-10, atol=1e-10,
+                    events=event)  # fmt: skip
+    ys = sol.y_events[0][:crossings]
+    assert len(ys) == crossings
+    rel = ys.copy()
+    rel[:, :N] = np.mod(ys[:, :N] - ys[:, :1] + np.pi, 2 * np.pi) - np.pi
+    return rel
+
+
+def test_a_solitary_state_is_a_limit_cycle_not_a_torus():
+    """A swing grid's solitary state (the dead end 4 rotating, the rest locked) has
+    Lyapunov exponents 0 (the flow), 0 (the global phase shift: a symmetry), then
+    negative ones: a limit cycle of the relative phases. The shift's zero once made it
+    "quasiperiodic". Truth: scipy's section of the relative state (`_section_states`)
+    comes back to the same point every turn (a torus would trace a closed curve)."""
+    model = bj.models.network(_adjacency(), power=POWER, coupling=K)
+    sync = bj.models.synchronous_state(model)
+    ranges = {"phi": (-math.pi, math.pi), "w": (-15.0, 15.0)}
+    settings = FAST | {"linear_stability": True}
+    res = bj.single_node_basin_stability(model, sync, ranges, 40, nodes=[4], seed=2,
+                                         progress=False, **settings)  # fmt: skip
+    others = [a for a in res.attractor.values[:-2] if a != res.attrs["synchronous"]]
+    assert others, "no trial left the synchronous state"
+    for name in others:
+        k = list(res.attractor.values).index(name)
+        assert res.kind.sel(attractor=name) == "limit_cycle", (name, str(res.kind.values))
+        trial = int(np.flatnonzero(res.label.values[0] == k)[0])
+        y0 = sync.state.copy()
+        y0[4], y0[N + 4] = res.phi.values[0, trial], res.w.values[0, trial]
+        rel = _section_states(y0, 4, 300.0, 6)
+        np.testing.assert_allclose(rel[1:], rel[:1].repeat(5, axis=0), atol=1e-6)
+
+
 def test_single_node_arguments_are_checked():
     model = bj.models.network(_adjacency(), power=POWER, coupling=K)
     state = np.zeros(2 * N)

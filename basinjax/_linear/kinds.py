@@ -26,7 +26,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .. import defaults
 from .._engine import step
+from .._identify import symmetry
 from .._identify.attractor import Attractor, Kind
 from .._identify.record import Layout
 from .._model import ODEModel
@@ -55,16 +57,32 @@ def _impossible(model: ODEModel, kind: Kind) -> str:
     return ""
 
 
+def _neutral(model: ODEModel, rep) -> int:
+    """Zero exponents every orbit through `rep` has from the model's continuous
+    symmetries (a network's global phase shift): a shifted orbit is an orbit."""
+    shifts = symmetry.resolve(model).shifts
+    if model.period is not None:  # forced, or a map
+        return symmetry.family_dimension(shifts)
+    direction = np.asarray(model.vector_field(0.0, rep, model.args), float)
+    return symmetry.family_dimension(shifts, direction)
+
+
 def _irregular(model: ODEModel, s: Settings, desc: Attractor, rep) -> Attractor:
-    spec = lyapunov.spectrum(model, rep, s)
+    forced = model.period is not None  # a map too: its period is one iteration
+    # The exponent that tells a torus from a cycle: the first beyond the symmetries'
+    # zeros, and beyond the flow's own zero for an autonomous model.
+    first = _neutral(model, rep) + (not forced)
+    count = min(model.dim, max(defaults.LYAPUNOV_KIND_EXPONENTS, first + 1))
+    spec = lyapunov.spectrum(model, rep, s, count=count)
     lam, err = spec["exponents"], spec["errors"]
     # "Zero" per block (the model's time scale), in the exponents' units (per time).
     tol = s.lyapunov_zero_tol / step.block_steps(model, s).duration
+    torus = first < count and _zero(tol, s, lam[first], err[first])
     if lam[0] > tol + s.lyapunov_z * err[0]:
         kind = Kind.CHAOTIC
-    elif model.period is not None:
-        kind = Kind.QUASIPERIODIC if _zero(tol, s, lam[0], err[0]) else Kind.PERIODIC
-    elif model.dim > 1 and _zero(tol, s, lam[1], err[1]):
+    elif forced:
+        kind = Kind.QUASIPERIODIC if torus else Kind.PERIODIC
+    elif torus:
         kind = Kind.QUASIPERIODIC
     else:
         kind = Kind.LIMIT_CYCLE if _zero(tol, s, lam[0], err[0]) else Kind.IRREGULAR

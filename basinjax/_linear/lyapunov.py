@@ -5,8 +5,10 @@ models) is linearised by `jax.linearize`: its Jacobian is that of the discrete m
 the ensemble integrates, impacts included (differentiating through the located
 crossing and the reset gives the saltation matrix). `dim` tangent vectors are pushed
 through each block and re-orthonormalised by QR (Benettin et al. 1980); the logs of
-R's diagonal, averaged, are the exponents. Their standard errors come from the
-spread of `lyapunov_batches` batch averages (`Settings`). Exponents are per model time unit.
+R's diagonal, averaged, are the exponents; `count` tangent vectors (from the
+first `count` axes) give the `count` leading ones at `count / dim` of the cost. Their
+standard errors come from the spread of `lyapunov_batches` batch averages
+(`Settings`). Exponents are per model time unit.
 """
 
 import equinox as eqx
@@ -23,7 +25,7 @@ from .._validate import INT32_MAX, check_positive_int, check_settings_arg, check
 
 
 @eqx.filter_jit
-def _scan(model: ODEModel, s: Settings, y0: Float[Array, " state"], blocks: int):
+def _scan(model: ODEModel, s: Settings, y0: Float[Array, " state"], blocks: int, count: int):
     """Per block: log growth of each orthonormalised tangent, and the state's extremes."""
 
     def block(y):
@@ -38,19 +40,25 @@ def _scan(model: ODEModel, s: Settings, y0: Float[Array, " state"], blocks: int)
         Q1 = Q1 * jnp.where(d < 0, -1.0, 1.0)[None, :]  # a continuous frame
         return (y1, Q1), (jnp.log(jnp.abs(d)), rec.lo, rec.hi, y1)
 
-    Q0 = jnp.eye(model.dim, dtype=y0.dtype)
+    Q0 = jnp.eye(model.dim, count, dtype=y0.dtype)
     _, out = jax.lax.scan(body, (y0, Q0), None, length=blocks)
     return out
 
 
 @float64
 def lyapunov_spectrum(
-    model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None
+    model: ODEModel,
+    y0,
+    s: Settings | None = None,
+    blocks: int | None = None,
+    count: int | None = None,
 ) -> dict:
     """Lyapunov spectrum of the orbit from `y0` (a state on the attractor).
 
     **Arguments:** `model`; `y0` (state); `s`: settings (the model's by default);
-    `blocks`: averaging length in blocks (default `s.lyapunov_blocks`).
+    `blocks`: averaging length in blocks (default `s.lyapunov_blocks`); `count`: how
+    many of the leading exponents (default all `model.dim`; fewer cost less, one
+    tangent vector each).
 
     **Returns:** a dict with `exponents` (descending, per time unit), `errors` (their
     standard errors from batch means), `time` (averaging time), and the orbit's
@@ -62,7 +70,9 @@ def lyapunov_spectrum(
     check_settings_arg(s, "s")
     if blocks is not None:
         check_positive_int(blocks, "blocks", minimum=2, maximum=INT32_MAX)
-    out = spectrum(model, y0, s, blocks)
+    if count is not None:
+        check_positive_int(count, "count", maximum=model.dim)
+    out = spectrum(model, y0, s, blocks, count)
     if not np.all(np.isfinite(out["exponents"])):
         raise ValueError(
             "the orbit from `y0` diverged or became non-finite within the averaging time: "
@@ -71,16 +81,19 @@ def lyapunov_spectrum(
     return out
 
 
-def spectrum(model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None) -> dict:
+def spectrum(
+    model: ODEModel, y0, s: Settings | None = None, blocks: int | None = None, count=None
+) -> dict:
     """`lyapunov_spectrum` without its argument checks (basinjax's own calls)."""
+    count = int(count or model.dim)
     s = step.differentiable(model, s or model.settings or Settings())
     blocks = blocks or s.lyapunov_blocks
     batches = min(s.lyapunov_batches, blocks)
     blocks -= blocks % batches
     duration = step.block_steps(model, s).duration
     y0 = jnp.asarray(y0, step.as_dtype(s.dtype))
-    logs, lo, hi, ys = jax.device_get(_scan(model, s.engine, y0, blocks))
-    per_batch = logs.reshape(batches, -1, model.dim).mean(axis=1) / duration
+    logs, lo, hi, ys = jax.device_get(_scan(model, s.engine, y0, blocks, count))
+    per_batch = logs.reshape(batches, -1, count).mean(axis=1) / duration
     order = np.argsort(-per_batch.mean(axis=0))
     per_batch = per_batch[:, order]
     return {
