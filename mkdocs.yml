@@ -24,6 +24,7 @@ nav:
       - "Case 1: Figs. 2, 3": gallery/case1_fig2_fig3.ipynb
       - "Case 2: Figs. 4, 5, 8": gallery/case2_fig4_fig5_fig8.ipynb
       - "The church bell: Fig. 7": gallery/bell_fig7.ipynb
+      - "Networks and maps": gallery/networks_and_maps.ipynb
   - Long runs, clusters, GPUs: long-runs.md
   - Performance: performance.md
   - Limitations: limitations.md

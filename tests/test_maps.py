@@ -67,16 +67,17 @@ def test_henon_escape_trial_by_trial_and_its_share():
 
 
 def test_henon_grid_labels_match_the_reference_cell_by_cell():
-    """Escape is decided exactly; a few chaotic cells (4 of 1,600 when written) stay
-    unresolved within `max_blocks`, none of them an escaping one."""
+    """Escape is decided exactly, and every bounded cell is on the attractor: a few
+    chaotic cells (4 of 1,600) are not judged by observation within `max_blocks`, and
+    the grid places them by proximity, as `basin_stability` does its trials (they were
+    left unresolved before)."""
     grid = bj.basins_grid(henon(), {"x": (-2, 2, 40), "y": (-2, 2, 40)}, progress=False)
     names = grid.attrs["flag_meanings"].split()
     label = np.asarray(names)[grid.values]
     y0 = np.stack(np.meshgrid(grid.x.values, grid.y.values, indexing="ij"), -1).reshape(-1, 2)
     escaped = ref.henon_escape_share(y0).reshape(label.shape)
     assert np.array_equal(label == "diverged", escaped)
-    assert set(np.unique(label[~escaped])) <= {"C", "unresolved"}
-    assert (label == "C").sum() >= 0.99 * (~escaped).sum()
+    assert np.array_equal(label == "C", ~escaped)
 
 
 def test_henon_fixed_points_and_multipliers_are_the_analytic_ones():

@@ -14,9 +14,10 @@ import xarray as xr
 from .._engine.step import as_dtype
 from .._float64 import float64
 from .._model import ODEModel
-from .._run import driver
+from .._run import driver, proximity
 from .._run.basin_stability import check_model, resolve_settings
-from .._validate import check_positive_int, is_real
+from .._run.featurize import featurize
+from .._validate import check_positive_int, is_real, warn_user
 
 
 def _check_grid(model: ODEModel, grid, fixed):
@@ -101,6 +102,13 @@ def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> 
     out = driver.run(
         model, s, lambda idx: y0[idx], len(y0), progress=progress, description="points"
     )
+    # As `basin_stability` places and regroups its trials, so that a point and a random
+    # trial from the same state get the same label (unresolved trials on a known
+    # chaotic set, placed by proximity; a model's features).
+    out, refused = proximity.assign(model, s, out)
+    out = featurize(model, s, out)
+    if refused:
+        warn_user(" ".join(refused))
     coords = {
         n: ("point", y0[:, i], {"long_name": model.label_of(n)}) for i, n in enumerate(model.names)
     }
