@@ -54,6 +54,8 @@ plugins:
             heading_level: 3
             members_order: source
             docstring_style: google
+            docstring_options:
+              warn_missing_types: false
             show_signature_annotations: false
             separate_signature: true
             extensions:

@@ -53,8 +53,8 @@ class MapModel(ODEModel):
     - `step`: a pure JAX function of one state `y` (1-D, ordered as `names`) and
         `args`, returning the next state; written for one trial, basinjax vmaps it.
     - `names`: the state coordinates, e.g. `("x", "y")`.
-    - `args`, `angles`, `templates`, `settings`, `name`, `labels`, `constraint`,
-        `features`: as for `ODEModel`. An angle may be returned wrapped or not.
+    - `args`, `angles`, `templates`, `settings`, `name`, `labels`, `constraint`, `features`:
+        as for `ODEModel`. An angle may be returned wrapped or not.
     - `symmetry`: `None` by default (no continuous shift symmetry): a map's are not
         looked for; declare groups (as for `ODEModel`) where the map has them.
 

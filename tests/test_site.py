@@ -62,6 +62,65 @@ def test_signatures_show_default_values_not_names(site):
     assert f"seeds={bj.defaults.CONTINUATION_SEEDS}" in text
 
 
+def _section(html: str, name: str) -> str:
+    """The HTML of one API entry, from its heading to the next entry's."""
+    start = html.index(f'id="basinjax.{name}"')
+    end = html.find('<h3 id="basinjax.', start + 1)
+    return html[start : end if end > 0 else None]
+
+
+def test_the_api_pages_have_parameter_tables_with_defaults(site):
+    """Issue 24.6: a function's `**Arguments:**` bullets render as a table of its
+    parameters (name, type, description, default), defaults as values."""
+    import inspect
+
+    html = (site / "api" / "index.html").read_text()
+    for name in ("basin_stability", "continuation", "single_node_basin_stability", "ODEModel",
+                 "MapModel"):  # fmt: skip
+        entry = _section(html, name)
+        assert "<table" in entry, name
+        table = entry[entry.index("<table") : entry.index("</table>")]
+        cells = [re.sub(r"<[^>]+>|\s+", "", c) for c in re.findall(r"<td.*?</td>", table, re.S)]
+        obj = getattr(bj, name)
+        params = inspect.signature(obj).parameters
+        for p in params.values():
+            shown = ("**" if p.kind == p.VAR_KEYWORD else "") + p.name
+            assert shown in cells, (name, shown)
+    rows = re.findall(r"<tr.*?</tr>", _section(html, "continuation"), re.S)
+    seeds = next(re.sub(r"<[^>]+>|\s+", " ", r) for r in rows if "<code>seeds</code>" in r)
+    assert seeds.split()[-1] == str(bj.defaults.CONTINUATION_SEEDS), seeds
+
+
+def test_every_argument_list_documents_every_parameter():
+    """Each public callable documented with `**Arguments:**` bullets names all of its
+    parameters there, in the form the API pages turn into a table
+    (`docs/griffe_defaults.py`): none missing, none left as bullets."""
+    import inspect
+
+    sys.path.insert(0, str(ROOT / "docs"))
+    try:
+        import griffe_defaults
+    finally:
+        sys.path.pop(0)
+    stars = {inspect.Parameter.VAR_POSITIONAL: "*", inspect.Parameter.VAR_KEYWORD: "**"}
+    checked = 0
+    for module in (bj, bj.plot, bj.models):
+        for name in getattr(module, "__all__", dir(module)):
+            obj = getattr(module, name)
+            doc = inspect.getdoc(obj) if callable(obj) and not name.startswith("_") else None
+            if not doc or "**Arguments:**" not in doc:
+                continue
+            params = {stars.get(p.kind, "") + p.name
+                      for p in inspect.signature(obj).parameters.values()}  # fmt: skip
+            block = griffe_defaults._BLOCK.search(doc + "\n")
+            section = block and griffe_defaults._args_section(block.group(1), params)
+            assert section, f"{name}: its argument bullets do not parse"
+            named = set(re.findall(r"^    (\*{0,2}\w+):", section, re.M))
+            assert named == params, (name, sorted(params - named))
+            checked += 1
+    assert checked >= 20
+
+
 def test_every_default_is_documented(site):
     page = (site / "defaults" / "index.html").read_text()
     names = [n for n in dir(bj.defaults) if n.isupper()]

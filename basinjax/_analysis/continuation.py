@@ -197,6 +197,7 @@ def continuation(
     - `match_distance`: the largest Chebyshev distance, in shares of each coordinate's
         range, between an attractor's extent at two consecutive values for it to be
         the same attractor (default `defaults.MATCH_DISTANCE`).
+    - `progress`: a progress bar over the values.
 
     **Returns:** a Dataset over (`name`, `attractor`), `attractor` being matched
     identities (template names where the model's templates name the attractor, else

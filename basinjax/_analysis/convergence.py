@@ -173,6 +173,7 @@ def check_convergence(
     - `attach`: return `result` carrying the report (as variables
         `convergence_*`, a `converged` column for `basinjax.table`) instead of the
         report alone.
+    - `progress`: a progress bar.
 
     **Returns:** a Dataset over (`check`, `attractor`): `share` (on the subsample, as
     run), `share_check` (re-run), `change`, `z`, `p_value` (McNemar, exact),

@@ -82,6 +82,7 @@ def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> 
 
     - `model`: an `ODEModel`.
     - `initial`: an array of shape (point, state), ordered as `model.names`.
+    - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`.
 
     **Returns:** an int `DataArray` over `point` (the initial conditions as coordinates
@@ -136,6 +137,7 @@ def basins_grid(
         "xdot": 1.70}`.
     - `fixed`: the same values as a separate dict (the older form), e.g.
         `{"x": -0.18, "xdot": 1.70}`.
+    - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`.
 
     **Returns:** an int `DataArray` named `label` with one dim per grid coordinate.

@@ -229,10 +229,12 @@ def minimal_fatal_shock(
         cycle; a long time for a chaotic set); a forced model's are `state`'s images
         one forcing period apart (the points of a period-k orbit or of a chaotic set at
         the phase the trials start from: other forcing phases are not searched).
+    - `span`: the time `along`'s points of an autonomous model spread over.
     - `directions`: rays searched at once (default `defaults.SHOCK_DIRECTIONS`), shared
         among the points; the best `defaults.SHOCK_REFINED_POINTS` points are refined.
     - `tolerance`: the search stops when the best bracket is narrower than this, in
         the units of the kick's size (default `defaults.SHOCK_TOLERANCE`).
+    - `seed`: the random directions' key.
     - `progress`: a progress bar over the search's rounds.
     - `**settings`: as for `basin_stability`.
 

@@ -160,6 +160,7 @@ def single_node_basin_stability(
         (rounded up to whole blocks: `sample_dt`, or forcing periods), checked
         between steps for autonomous models; a trial that starts outside it has not
         survived.
+    - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`.
 
     **Returns:** an `xarray.Dataset` with dims `node`, `attractor` and `trial`:

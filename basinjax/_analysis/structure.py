@@ -225,6 +225,7 @@ def uncertainty_exponent_grid(grid, steps=None, *, unresolved: str = "basin") ->
     - `grid`: a `basins_grid` result or an int array of labels.
     - `steps`: pair separations in grid steps (default 1, 2, 4, ... up to a
         sixteenth of the grid's shortest side, at least 1 to 8).
+    - `unresolved`: as for `uncertainty_exponent`.
 
     **Returns:** a Dataset over `step` with `uncertain` (the share f of pairs whose
     ends lie in different basins), `alpha` (the slope of log f on log step, by

@@ -81,6 +81,7 @@ def sweep(
     - `name`, `values`: the parameter and its values.
     - `ranges`, `n`, `seed`, `**settings`: as for `basin_stability`; every value uses
         the same seed, hence the same initial conditions (smoother curves).
+    - `progress`: a progress bar over the values.
 
     **Returns:** a Dataset over (`name`, `attractor`) with `count`, `probability`,
     `stderr`, `ci_low`, `ci_high`. Attractors are matched across values by name

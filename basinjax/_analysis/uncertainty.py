@@ -115,6 +115,8 @@ def uncertainty_exponent(
     - `unresolved`: "basin" (an unresolved end is a basin of its own, as
         Attractors.jl counts it) or "drop" (pairs with one left out, which biases f
         low where the unresolved points sit on the boundary).
+    - `seed`: the pairs' key (as `basin_stability`'s).
+    - `progress`: a progress bar.
     - `**settings`: as for `basin_stability` (ODEModel only).
 
     **Returns:** a Dataset over `epsilon` with `uncertain` (share of uncertain pairs),

@@ -269,6 +269,8 @@ def wada_refinement(
         points than `max_points` (`defaults.WADA_MAX_POINTS`). Step q labels
         2^(q-1) points for each box still short of a basin.
     - `settle_se`: standard errors of the rule (default `defaults.WADA_SETTLE_SE`).
+    - `progress`: a progress bar over the steps.
+    - `**settings`: as for `basin_stability` (ODEModel only).
 
     **Returns:** a Dataset over `step` (q; 0 is the grid alone) and `basins_seen`
     (m) with `fraction` (W_m(q)), `sees_all` (W_k(q)), its `stderr`, `points`

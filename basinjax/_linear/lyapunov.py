@@ -55,10 +55,14 @@ def lyapunov_spectrum(
 ) -> dict:
     """Lyapunov spectrum of the orbit from `y0` (a state on the attractor).
 
-    **Arguments:** `model`; `y0` (state); `s`: settings (the model's by default);
-    `blocks`: averaging length in blocks (default `s.lyapunov_blocks`); `count`: how
-    many of the leading exponents (default all `model.dim`; fewer cost less, one
-    tangent vector each).
+    **Arguments:**
+
+    - `model`: an `ODEModel` or `MapModel`.
+    - `y0`: a state on the attractor, ordered as `model.names`.
+    - `s`: the settings (the model's by default).
+    - `blocks`: the averaging length in blocks (default `s.lyapunov_blocks`).
+    - `count`: how many of the leading exponents (default all `model.dim`; fewer cost
+        less, one tangent vector each).
 
     **Returns:** a dict with `exponents` (descending, per time unit), `errors` (their
     standard errors from batch means), `time` (averaging time), and the orbit's

@@ -190,9 +190,11 @@ def network(
         `theta0..theta{N-1}`), or a function `node(t, x, flow, p) -> dx/dt` of one
         node: `x` its coordinates (named by `coords`, the phase first), `flow` =
         `coupling * sum_j A_ij sin(x_j[0] - x_i[0])`, `p` its entries of `params`.
-    - `power` (P_i), `damping` (alpha_i, default 0.1), `inertia` (H_i, default 1):
-        the swing equation's node parameters; `frequency` (omega_i) Kuramoto's.
-        A number is the same on every node, an array gives one value per node.
+    - `power`: P_i, the swing equation's power (a number is the same on every node,
+        an array gives one value per node, as for the next three).
+    - `damping`: alpha_i (default 0.1), the swing equation's.
+    - `inertia`: H_i (default 1), the swing equation's.
+    - `frequency`: omega_i, Kuramoto's natural frequencies.
     - `coupling`: K, a number multiplying every edge weight.
     - `coords`, `params`: a node function's coordinate names (e.g. `("phi", "w")`,
         the state is then `phi0..`, `w0..`) and its per-node parameters (a dict of
