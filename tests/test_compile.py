@@ -60,3 +60,19 @@ def test_the_engine_depends_on_engine_settings_only():
     assert host.engine == s.engine and hash(host.engine) == hash(s.engine)
     assert s.replace(dt=0.01).engine != s.engine
     assert s.replace(max_blocks=100).engine != s.engine
+
+
+def test_import_leaves_the_heavy_optional_modules_unloaded():
+    """Issue 25.3 (import only what a call needs): `import basinjax` loads neither
+    scipy.stats (~1 s; the intervals use scipy.special's betaincinv, which gives
+    beta.ppf's values bit for bit), nor matplotlib, nor scipy.optimize/ndimage."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, basinjax; "
+        "print(sorted(m for m in ('scipy.stats', 'matplotlib', 'scipy.optimize', "
+        "'scipy.ndimage') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]", out.stdout

@@ -22,7 +22,6 @@ import warnings
 import jax.random as jr
 import numpy as np
 import xarray as xr
-from scipy.stats import binomtest
 
 from .. import defaults
 from .._float64 import float64
@@ -132,6 +131,8 @@ def _mcnemar(base: np.ndarray, now: np.ndarray, name: str) -> tuple[float, float
     m, d = len(base), left + joined
     if d == 0:
         return 0.0, 0.0, 1.0
+    from scipy.stats import binomtest  # here: scipy.stats costs 1 s at `import basinjax`
+
     return (joined - left) / m, (joined - left) / np.sqrt(d), binomtest(left, d, 0.5).pvalue
 
 

@@ -22,7 +22,7 @@ a curved f shows where it bends.
 import jax.random as jr
 import numpy as np
 import xarray as xr
-from scipy import stats
+from scipy.special import chdtrc  # chi2.sf, without importing scipy.stats (1 s)
 
 from .. import defaults
 
@@ -42,7 +42,7 @@ def fit_exponent(scale, f, cov) -> tuple[dict, dict]:
     stat = float(np.sqrt(np.linalg.inv(information)[1, 1]))
     ratio = chi2 / dof if dof > 0 else np.nan
     se = stat * np.sqrt(max(1.0, ratio)) if dof > 0 else stat
-    p = float(stats.chi2.sf(chi2, dof)) if dof > 0 else np.nan
+    p = float(chdtrc(dof, chi2)) if dof > 0 else np.nan
     local = np.diff(ly) / np.diff(lx)
     var = np.diag(c)[1:] + np.diag(c)[:-1] - 2 * np.diag(c, 1)
     fit = {"alpha": float(beta[1]), "alpha_stderr": float(se), "alpha_stderr_stat": stat,

@@ -14,7 +14,7 @@ probability at least `confidence`.
 from statistics import NormalDist
 
 import numpy as np
-from scipy.stats import beta
+from scipy.special import betaincinv  # beta.ppf, without importing scipy.stats (1 s)
 
 from .. import defaults
 
@@ -42,8 +42,8 @@ def exact(count, n, confidence: float = defaults.CONFIDENCE):
     count, n = np.asarray(count, float), np.asarray(n, float)
     a = (1 - confidence) / 2
     with np.errstate(invalid="ignore", divide="ignore"):
-        low = np.where(count > 0, beta.ppf(a, count, n - count + 1), 0.0)
-        high = np.where(count < n, beta.ppf(1 - a, count + 1, n - count), 1.0)
+        low = np.where(count > 0, betaincinv(count, n - count + 1, a), 0.0)
+        high = np.where(count < n, betaincinv(count + 1, n - count, 1 - a), 1.0)
     nan = ~(n > 0)  # no trials: no interval
     return np.where(nan, np.nan, low), np.where(nan, np.nan, high)
 
