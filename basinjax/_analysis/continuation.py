@@ -57,8 +57,8 @@ from .._io.intervals import probability_vars
 from .._model import ODEModel
 from .._run import driver
 from .._run.basin_stability import (
-    _after_run,
     admissible_volume,
+    after_run,
     initial_conditions,
     resolve_settings,
 )
@@ -90,7 +90,7 @@ def _run(model, s, initial, n: int, seeds: np.ndarray, *, progress: bool, label:
     # by proximity, irregular verdicts rechecked on their own trials. Without them a
     # chaotic saddle (Lorenz below its crisis) was reported as the run alone called it:
     # `limit_cycle`, or `chaotic`, never `transient`.
-    out, _ = _after_run(model, s.replace(diagnose=False), out, n + len(seeds), {}, label=label)
+    out, _ = after_run(model, s.replace(diagnose=False), out, n + len(seeds), {}, label=label)
     counted = Outcome(
         counts=np.bincount(out.label[:n], minlength=len(out.names)), names=out.names,
         descs=out.descs, representative=out.representative, label=out.label[:n],

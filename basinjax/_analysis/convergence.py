@@ -93,13 +93,13 @@ def _variants(model: ODEModel, s: Settings) -> dict[str, Settings]:
 def _rerun(model: ODEModel, s: Settings, y0: np.ndarray, progress: bool) -> xr.Dataset:
     """The trials from `y0` as `basin_stability` runs them: the run, then its post-passes
     (proximity, features, rechecks), so that the re-run is judged as the result was."""
-    from .._run.basin_stability import _after_run
+    from .._run.basin_stability import after_run
 
     out: Outcome = driver.run(model, s, lambda idx: y0[idx], len(y0), progress=progress,
                               description="convergence")  # fmt: skip
     with warnings.catch_warnings():  # the re-run's own hints: the report says what matters
         warnings.simplefilter("ignore", RuntimeWarning)
-        return results.build(model, s, *_after_run(model, s, out, len(y0), {}))
+        return results.build(model, s, *after_run(model, s, out, len(y0), {}))
 
 
 def _named_as(base: xr.Dataset, res: xr.Dataset, scale: np.ndarray):

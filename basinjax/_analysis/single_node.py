@@ -24,7 +24,7 @@ from .._io.intervals import interval, probability_vars
 from .._io.results import provenance
 from .._model import ODEModel
 from .._run import driver
-from .._run.basin_stability import _after_run, check_model, resolve_settings
+from .._run.basin_stability import after_run, check_model, resolve_settings
 from .._run.collect import per_trial_bytes
 from .._validate import (
     INT32_MAX,
@@ -201,7 +201,7 @@ def single_node_basin_stability(
         "ranges": json.dumps(_described(model, found)),
         "reference_state": json.dumps([float(v) for v in state]),
     }
-    out, attrs = _after_run(model, s, out, len(y0), attrs)
+    out, attrs = after_run(model, s, out, len(y0), attrs)
     slots = [str(k) for k in ranges] if isinstance(ranges, Mapping) else None
     ds = _dataset(model, s, out, found, attrs)
     if survival is not None:

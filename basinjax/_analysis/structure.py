@@ -271,6 +271,7 @@ def _exponent_dataset(dim, scale, f, *, fit, d, method, extra=None) -> xr.Datase
     in a line, with the window."""
     from . import powerlaw
 
+    fit = dict(fit)  # the caller's dict stays as it was
     fitted = np.asarray(fit.pop("fitted"), bool)
     local = fit.pop("local")
     alpha = fit["alpha"]

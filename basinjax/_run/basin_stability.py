@@ -186,7 +186,7 @@ def basin_stability(
     finally:
         if opened is not None:
             opened.close()
-    return results.build(model, s, *_after_run(model, s, out, n, attrs))
+    return results.build(model, s, *after_run(model, s, out, n, attrs))
 
 
 def _checked(model, ranges, n, seed, keep_trials, precision):
@@ -218,7 +218,7 @@ def check_client(client) -> None:
         )
 
 
-def _after_run(model, s, out, n: int, attrs: dict, *, label: str = ""):
+def after_run(model, s, out, n: int, attrs: dict, *, label: str = ""):
     """(outcome, attrs) once the run is done: unconverged trials placed by proximity,
     trials regrouped by the model's features, irregular verdicts rechecked, and the
     hints of all of it and of the diagnosis (warned after `label`, where given)."""
@@ -273,4 +273,4 @@ def _until_precise(model, s, initial, n_max, attrs, *, target: float, progress, 
             f"interval's half-width is {reached:.3g} at n={n:,} (attrs['precision_reached']); "
             "raise n."
         )
-    return results.build(model, s, *_after_run(model, s, out, n, attrs), confidence=level)
+    return results.build(model, s, *after_run(model, s, out, n, attrs), confidence=level)
