@@ -133,12 +133,11 @@ LYAPUNOV_Z = 4.0
 """Standard errors beyond which an exponent counts as non-zero."""
 
 LYAPUNOV_KIND_EXPONENTS = 8
-"""Leading Lyapunov exponents computed to decide an irregular entry's kind (more where
-the model's continuous symmetries add zero exponents: 2 + their number). The kind
-reads at most the first 2 + symmetries; the cost is one tangent vector per exponent
-through every step, so the whole spectrum of a 200-node swing grid (400 tangents)
-took 174 s per entry against ~5 s for 8. At 8 every model of up to 8 coordinates
-(all the paper's, the bell, Lorenz) still gets its whole spectrum, as before."""
+"""Leading Lyapunov exponents computed to decide an irregular entry's kind (2 + the
+symmetries' zeros where that is more: the kind reads no further). One tangent vector
+per exponent through every step: a 100-node swing grid's whole spectrum (200) took
+174 s an entry, its 8 leading 11 s. Models of up to 8 coordinates (the paper's, the
+bell, Lorenz) still get their whole spectrum, bit for bit as before."""
 
 # --- linear stability ---------------------------------------------------------------------
 

@@ -7,8 +7,10 @@ mkdocstrings handler). Two jobs:
 - a docstring's `**Arguments:**` list (the equinox-style bullets basinjax writes,
   "- `name`: what it is") becomes a Google "Args:" section, which mkdocstrings renders
   as a parameter table with each parameter's type and default. A bullet naming
-  several parameters ("- `survival`, `survival_time`: ...") describes each of them;
-  a name that is not a parameter of the function leaves the bullets as written.
+  several parameters ("- `survival`, `survival_time`: ...") is the first one's
+  description, the others' rows say "see `survival`"; a bullet of another form, or a
+  name that is not a parameter, leaves the bullets as written. A bullet's text is
+  joined into one paragraph.
 """
 
 import re
@@ -35,8 +37,8 @@ def _args_section(block: str, params: set[str]) -> str | None:
         names = re.findall(r"`(\*{0,2}\w+)`", m.group(1))
         if not set(names) <= params:
             return None
-        for name in names:
-            lines.append(f"    {name}: {text}")
+        lines.append(f"    {names[0]}: {text}")
+        lines += [f"    {name}: see `{names[0]}`." for name in names[1:]]
     return "\n".join(lines) + "\n"
 
 

@@ -64,8 +64,8 @@ def test_the_engine_depends_on_engine_settings_only():
 
 def test_import_leaves_the_heavy_optional_modules_unloaded():
     """Issue 25.3 (import only what a call needs): `import basinjax` loads neither
-    scipy.stats (~1 s; the intervals use scipy.special's betaincinv, which gives
-    beta.ppf's values bit for bit), nor matplotlib, nor scipy.optimize/ndimage."""
+    scipy.stats (~1 s; the intervals use scipy.special's betaincinv, checked against
+    beta.ppf in test_intervals), nor matplotlib, nor scipy.optimize/ndimage."""
     import subprocess
     import sys
 

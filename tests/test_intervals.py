@@ -84,3 +84,26 @@ def test_results_carry_exact_intervals_and_can_be_made_simultaneous():
         bj.intervals(res, method="normal")
     with pytest.raises(ValueError, match="`confidence` must be in"):
         bj.intervals(res, confidence=95)
+
+
+def test_the_exact_interval_is_beta_ppf_and_safe_under_a_strict_errstate():
+    """The interval is the beta quantiles scipy.stats gives (computed by
+    scipy.special.betaincinv, which `import basinjax` can load without scipy.stats),
+    also at 0 and n successes under a user's `scipy.special.errstate(all="raise")`."""
+    import scipy.special
+    from scipy.stats import beta
+
+    rng = np.random.default_rng(5)
+    n = rng.integers(1, 10**6, 5000)
+    k = rng.integers(0, n + 1)
+    k[:50], k[50:100] = 0, n[50:100]
+    low, high = exact(k, n, 0.95)
+    some, all_but = k > 0, k < n
+    truth_low = beta.ppf(0.025, k[some], n[some] - k[some] + 1)
+    truth_high = beta.ppf(0.975, k[all_but] + 1, n[all_but] - k[all_but])
+    np.testing.assert_allclose(low[some], truth_low, rtol=1e-15, atol=0)
+    np.testing.assert_allclose(high[all_but], truth_high, rtol=1e-15, atol=0)
+    assert (low[~some] == 0).all() and (high[~all_but] == 1).all()
+    with scipy.special.errstate(all="raise"):
+        assert exact(0, 10) == (0.0, pytest.approx(1 - 0.025**0.1, rel=1e-12))  # analytic
+        assert exact(10, 10)[1] == 1.0

@@ -1,8 +1,11 @@
 """Classical basins of attraction: labels over a regular grid of initial conditions.
 
-The grid runs through the same engine and identification as `basin_stability`, so a
-grid point and a random trial at the same initial condition get the same label
-(Fig. 3c-d and the 3-D projections of Fig. 2 in Brzeski et al. 2018).
+The grid runs through the same engine and identification as `basin_stability`, and
+its unresolved trials are placed by proximity and regrouped by features as there, so
+a grid point and a random trial at the same initial condition reach the same
+attractor (Fig. 3c-d and the 3-D projections of Fig. 2 in Brzeski et al. 2018). The
+names may differ where `basin_stability`'s recheck renames an entry (a chaotic set
+found to be a transient, `T`): the grid does not run the recheck.
 """
 
 import json

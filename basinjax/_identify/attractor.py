@@ -126,8 +126,9 @@ class Attractor(Mapping):
         its events}`, hybrid autonomous models.
     - `period_time`: the period in model time units (NaN: not found), autonomous
         models with a `section`, or whose orbit Newton refined.
-    - `lyapunov`, `lyapunov_errors`: the Lyapunov spectrum (per time unit,
-        descending) and its standard errors, irregular attractors analysed.
+    - `lyapunov`, `lyapunov_errors`: the leading Lyapunov exponents (per time unit,
+        descending; the whole spectrum up to `defaults.LYAPUNOV_KIND_EXPONENTS`
+        coordinates) and their standard errors, irregular attractors analysed.
     - `lyapunov_max`: the largest Lyapunov exponent per time unit (regular: from the
         multipliers, log|mu| / period, or the eigenvalues), every attractor analysed
         (regular ones whose orbit could be refined).

@@ -14,7 +14,7 @@ probability at least `confidence`.
 from statistics import NormalDist
 
 import numpy as np
-from scipy.special import betaincinv  # beta.ppf, without importing scipy.stats (1 s)
+from scipy.special import betaincinv  # = beta.ppf, without importing scipy.stats (1 s)
 
 from .. import defaults
 
@@ -41,9 +41,11 @@ def exact(count, n, confidence: float = defaults.CONFIDENCE):
     quantiles of the beta distributions that bound the binomial's tails."""
     count, n = np.asarray(count, float), np.asarray(n, float)
     a = (1 - confidence) / 2
+    # betaincinv's arguments kept valid where np.where discards it (a 0 shape is an
+    # error under a user's scipy.special.errstate(all="raise")).
     with np.errstate(invalid="ignore", divide="ignore"):
-        low = np.where(count > 0, betaincinv(count, n - count + 1, a), 0.0)
-        high = np.where(count < n, betaincinv(count + 1, n - count, 1 - a), 1.0)
+        low = np.where(count > 0, betaincinv(np.maximum(count, 1), n - count + 1, a), 0.0)
+        high = np.where(count < n, betaincinv(count + 1, np.maximum(n - count, 1), 1 - a), 1.0)
     nan = ~(n > 0)  # no trials: no interval
     return np.where(nan, np.nan, low), np.where(nan, np.nan, high)
 

@@ -6,10 +6,12 @@ through the integrator (`basinjax.floquet`, `basinjax.lyapunov`):
 - a fixed point of an autonomous model: refined by Newton, the Jacobian's eigenvalues;
 - a periodic orbit or rotation: refined by Newton on the stroboscopic map (forced) or
   on (state, period) with a phase condition (autonomous), its Floquet multipliers;
-- an irregular entry: its Lyapunov spectrum with standard errors decides the kind:
-  `chaotic` (largest exponent > 0), `quasiperiodic` (largest zero; for an autonomous
-  model the two largest), or a long-period `periodic` orbit (largest < 0); "zero"
-  means within `lyapunov_zero_tol` plus `lyapunov_z` standard errors (`Settings`).
+- an irregular entry: its leading Lyapunov exponents (`LYAPUNOV_KIND_EXPONENTS`) with
+  standard errors decide the kind: `chaotic` (largest exponent > 0), `quasiperiodic`
+  (the first exponent beyond the zeros a regular orbit has is zero too: beyond the
+  continuous symmetries' zeros, and the flow's own for an autonomous model), or a
+  long-period `periodic` orbit / `limit_cycle`; "zero" means within
+  `lyapunov_zero_tol` plus `lyapunov_z` standard errors (`Settings`).
 
 The description (an `Attractor`, immutable) comes back as a copy with `lyapunov_max`
 (per time unit), `lyapunov_error`, `multipliers`, `eigenvalues`, `stable` (1 linearly
@@ -61,7 +63,7 @@ def _neutral(model: ODEModel, rep) -> int:
     """Zero exponents every orbit through `rep` has from the model's continuous
     symmetries (a network's global phase shift): a shifted orbit is an orbit."""
     shifts = symmetry.resolve(model).shifts
-    if model.period is not None:  # forced, or a map
+    if not shifts or model.period is not None:  # none; or forced, or a map
         return symmetry.family_dimension(shifts)
     direction = np.asarray(model.vector_field(0.0, rep, model.args), float)
     return symmetry.family_dimension(shifts, direction)
