@@ -17,9 +17,8 @@ import xarray as xr
 from .._engine.step import as_dtype
 from .._float64 import float64
 from .._model import ODEModel
-from .._run import driver, proximity
-from .._run.basin_stability import check_model, resolve_settings
-from .._run.featurize import featurize
+from .._run import driver
+from .._run.basin_stability import check_model, placed, resolve_settings
 from .._validate import check_positive_int, is_real, warn_user
 
 
@@ -106,11 +105,9 @@ def classify(model: ODEModel, initial, *, progress: bool = True, **settings) -> 
     out = driver.run(
         model, s, lambda idx: y0[idx], len(y0), progress=progress, description="points"
     )
-    # As `basin_stability` places and regroups its trials, so that a point and a random
-    # trial from the same state get the same label (unresolved trials on a known
-    # chaotic set, placed by proximity; a model's features).
-    out, refused = proximity.assign(model, s, out)
-    out = featurize(model, s, out)
+    # Placed as `basin_stability`'s trials are: a point and a random trial from the
+    # same state reach the same attractor.
+    out, refused = placed(model, s, out)
     if refused:
         warn_user(" ".join(refused))
     coords = {

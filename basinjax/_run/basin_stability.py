@@ -218,12 +218,20 @@ def check_client(client) -> None:
         )
 
 
-def after_run(model, s, out, n: int, attrs: dict, *, label: str = ""):
-    """(outcome, attrs) once the run is done: unconverged trials placed by proximity,
-    trials regrouped by the model's features, irregular verdicts rechecked, and the
-    hints of all of it and of the diagnosis (warned after `label`, where given)."""
+def placed(model, s, out):
+    """(outcome, notes): unconverged trials placed by proximity and trials regrouped by
+    the model's features; the notes say where proximity was refused. What every run
+    of initial conditions gets, grids included."""
     out, refused = proximity.assign(model, s, out)
-    out, checked = recheck(model, s, featurize(model, s, out), n)
+    return featurize(model, s, out), refused
+
+
+def after_run(model, s, out, n: int, attrs: dict, *, label: str = ""):
+    """(outcome, attrs) once the run is done: trials `placed`, irregular verdicts
+    rechecked, and the hints of all of it and of the diagnosis (warned after `label`,
+    where given)."""
+    out, refused = placed(model, s, out)
+    out, checked = recheck(model, s, out, n)
     return out, _explained(model, s, out, n, attrs, checked + refused, label=label)
 
 
