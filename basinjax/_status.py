@@ -14,6 +14,9 @@ class Status(enum.IntEnum):
     UNRESOLVED = 1  # nothing decided within `max_blocks`
     DIVERGED = 2  # left the bounded region or became non-finite
     NEAR = 3  # unresolved, then found on a known attractor by proximity (`_run/proximity`)
+    # Settled on a known stable fixed point by entering its verified capture region
+    # (`_engine/capture`); the engine's code only: the host counts it as SETTLED.
+    CAPTURED = 4
 
     @property
     def message(self) -> str:
@@ -25,6 +28,7 @@ _MESSAGES = {
     Status.UNRESOLVED: "nothing decided within max_blocks",
     Status.DIVERGED: "diverged (beyond divergence_bound, or not finite)",
     Status.NEAR: "on a known attractor by proximity (its statistics had not converged)",
+    Status.CAPTURED: "settled in the verified capture region of a stable fixed point",
 }
 
 UNRESOLVED = "unresolved"

@@ -541,3 +541,42 @@ of a Radau reference at 1e-10 (tests/test_adaptive.py)."""
 ADAPTIVE_ATOL = 1e-8
 """Absolute tolerance of the adaptive steps (see `ADAPTIVE_RTOL`): for states of
 order 1 to 10, below the relative one."""
+
+
+CAPTURE = True
+"""`single_node_basin_stability` settles trials that enter a verified region around
+the reference state on it (`_engine/capture.py`, `_linear/capture.py`): a power grid's
+trials then finish ~70 time units after the perturbation instead of ~270 (the settle
+test waits until the decay e^(-alpha t / 2) is below `SETTLE_TOL`)."""
+
+CAPTURE_EXTENT = 1.5707963267948966  # pi / 2
+"""The largest extent of a capture region along any quotient coordinate: half of pi,
+so that a phase difference inside it is never wrapped to another branch, and a scale
+of order one for the other coordinates (the region is shrunk from there until
+verified)."""
+
+CAPTURE_SAMPLES = 4096
+"""Random points per shell of a candidate capture region at which the field must point
+inward (dV/dt < 0), besides both ends of each of its axes: the ends of the longest
+axes are where the decay is slowest. At 4,096 a 199-dimensional grid's region passed
+where twice its verified level already failed (the first failure seen at 4,096 and at
+16,384 alike)."""
+
+CAPTURE_SHELLS = (1.0, 0.5, 0.25, 0.125)
+"""The sublevels, as shares of the candidate level, whose boundaries are sampled: the
+boundary makes the region invariant, the inner shells check that V keeps falling
+inside it."""
+
+CAPTURE_MARGIN = 10.0
+"""The level used is the verified one divided by this: the check samples the region's
+boundary, it does not prove it, so a trial is captured only well inside. It costs
+ln(10) / decay rate, ~23 blocks of a power grid with damping 0.1."""
+
+CAPTURE_HALVINGS = 40
+"""Candidate levels tried, each half the one before, from the one `CAPTURE_EXTENT`
+allows; past that (2^-40 of it) no region is used."""
+
+CAPTURE_REST_TOL = 1e-8
+"""The reference state is a fixed point when every component of the field there is
+below this: a state Newton solved (`fixed_point`, `synchronous_state`) is at ~1e-14; a
+state that rotates or drifts is not captured."""

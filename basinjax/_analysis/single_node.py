@@ -23,6 +23,7 @@ from .._engine.step import as_dtype
 from .._float64 import float64
 from .._io.intervals import interval, probability_vars
 from .._io.results import provenance
+from .._linear.capture import region as capture_region
 from .._model import ODEModel
 from .._run import driver
 from .._run.basin_stability import after_run, check_model, resolve_settings
@@ -134,6 +135,7 @@ def single_node_basin_stability(
     progress: bool = True,
     survival: Mapping | None = None,
     survival_time: float | None = None,
+    capture: bool = defaults.CAPTURE,
     **settings,
 ) -> xr.Dataset:
     """Single-node basin stability: for each node in turn, the share of random
@@ -161,6 +163,13 @@ def single_node_basin_stability(
         (rounded up to whole blocks: `sample_dt`, or forcing periods), checked
         between steps for autonomous models; a trial that starts outside it has not
         survived.
+    - `capture`: settle a trial on `state`'s attractor once it is inside a region
+        around `state` where the field was checked to point inward (a sublevel set of
+        the linearisation's Lyapunov function, `_linear/capture.py`), instead of
+        waiting for the settle test: a power grid's trials finish ~4x sooner. Only
+        where `state` is a linearly stable fixed point (shift symmetries left out);
+        `attrs["capture"]` says whether it was used, and why not; `attrs["captured"]`
+        counts the trials it settled.
     - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`. Unless given here, `max_attractors` is
         `MAX_ATTRACTORS` plus `MAX_ATTRACTORS_PER_NODE` entries per node perturbed
@@ -173,7 +182,8 @@ def single_node_basin_stability(
     `basin_stability` (node), the share returning to `state`'s attractor (named in
     `attrs["synchronous"]`); `count`, `probability`, `stderr`, `ci_low`, `ci_high`
     (node, attractor; Clopper-Pearson at `CONFIDENCE`); `kind` (attractor);
-    `label` (node, trial), an index along `attractor`. With `survival`:
+    `label` (node, trial), an index along `attractor`; `blocks` (node, trial), the
+    blocks each trial was integrated for. With `survival`:
     `survivability`, `survivability_ci_low`, `survivability_ci_high` (node) and
     `survived` (node, trial).
 
@@ -181,6 +191,8 @@ def single_node_basin_stability(
     no attractor (it is not a stable state of the model).
     """
     check_model(model)
+    if not isinstance(capture, bool):
+        raise TypeError(f"`capture` must be True or False; got {capture!r}.")
     state = check_state(getattr(state, "state", state), model.dim, "state")
     found = _nodes(model, ranges, nodes)
     n = check_positive_int(n, "n", maximum=(INT32_MAX - 1) // len(found))
@@ -196,11 +208,14 @@ def single_node_basin_stability(
     # nodes x n trials, each its initial state twice over (here and in the run's record)
     check_memory(len(found) * n, per_trial_bytes(model, True) + 16 * model.dim, True)
     y0 = _initial(state, found, n, seed)
+    region, about = capture_region(model, s, state) if capture else (None, {"capture": "off"})
     out = driver.run(
         model, s, lambda idx: np.asarray(y0[idx], dtype), len(y0), progress=progress,
-        description=f"{model.name}, {len(found)} nodes",
+        description=f"{model.name}, {len(found)} nodes", capture=region,
     )  # fmt: skip
     attrs = {
+        **about,
+        "captured": out.captured,
         "method": "single_node_basin_stability",
         "n": n,
         "seed": seed,
@@ -280,6 +295,8 @@ def _dataset(model: ODEModel, s, out, found, attrs: dict) -> xr.Dataset:
     kinds = [name if d is None else d.kind.value for name, d in zip(names, descs, strict=True)]
     data["kind"] = ("attractor", np.array(kinds, dtype=object), {"long_name": "kind"})
     data["label"] = (("node", "trial"), labels, {"long_name": "attractor reached (index)"})
+    blocks = np.asarray(out.blocks[1:]).reshape(labels.shape)
+    data["blocks"] = (("node", "trial"), blocks, {"long_name": "blocks integrated"})
     nodes = [k if isinstance(k, numbers.Integral) else str(k) for k, _ in found]
     return xr.Dataset(
         data,

@@ -21,8 +21,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._engine import step
+from .._engine.step import in_dtype
 from .._model import ODEModel
-from .._run.driver import in_dtype
 from .._settings import Settings
 from .._validate import is_real
 

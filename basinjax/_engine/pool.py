@@ -24,6 +24,8 @@ from .._identify.record import IRREGULAR, BlockRecord, Features, Layout
 from .._model import ODEModel
 from .._settings import EngineSettings
 from .._status import Status
+from . import capture as capture_region
+from .capture import Capture
 from .step import integrate_blocks, record_shapes
 
 
@@ -81,11 +83,13 @@ class Queue(NamedTuple):
 
 
 class Verdict(NamedTuple):
-    """The settle test and the irregular-motion observer on every lane at one block."""
+    """The settle test and the irregular-motion observer on every lane at one block;
+    `captured`: settled by entering the capture region (`capture`), not by the test."""
 
     settled: Bool[Array, " lane"]
     irregular: Bool[Array, " lane"]
     features: Features  # leading axis: lane
+    captured: Bool[Array, " lane"] | None  # None: the run has no capture region
 
 
 def _empty_finished(shapes: Features, slots: int, dim: int, dtype) -> Finished:
@@ -143,7 +147,17 @@ def verdict(lay: Layout, s: EngineSettings, ring: BlockRecord, acc, k, newest):
     settled, irregular, features, acc = _features(
         lay, s, record.chronological(ring, newest), acc, k
     )
-    return Verdict(settled, irregular, features), acc
+    return Verdict(settled, irregular, features, None), acc
+
+
+def captured(lay: Layout, cap: Capture, v: Verdict, y, judged) -> Verdict:
+    """`v` with the lanes that are in the capture region at a judged block (and not
+    settled by the test) settled there, with the features of the fixed point."""
+    no = lambda y: jnp.zeros(y.shape[:1], bool)  # noqa: E731
+    into = jax.lax.cond(judged, ft.partial(capture_region.inside, lay, cap), no, y) & ~v.settled
+    ref = lambda f, a: jnp.where(record.lead(into, a.ndim), f[None], a)  # noqa: E731
+    features = jax.tree.map(ref, cap.features, v.features)
+    return Verdict(v.settled | into, v.irregular & ~into, features, into)
 
 
 def feature_shapes(lay: Layout, s: EngineSettings, ring: BlockRecord, acc) -> Features:
@@ -169,11 +183,26 @@ def trial_feature_shapes(model: ODEModel, s: EngineSettings, dtype, lanes: int) 
     return _FEATURE_SHAPES[key]
 
 
+@eqx.filter_jit
+def rest_features(model: ODEModel, s: EngineSettings, y) -> tuple[Bool[Array, ""], Features]:
+    """(settled, features) of a trial at rest at `y` (state,), as the settle test
+    sees it: a ring full of the record of one block from `y`. The features a
+    `Capture` gives the trials it settles; `settled` false: `y` is not at rest."""
+    lay = Layout.of(model)
+    _, rec = integrate_blocks(model, s, jnp.zeros((1,), jnp.int32), y[None], chained=True)
+    ring = jax.tree.map(lambda a: jnp.repeat(a[:, None], s.window, axis=1), rec)
+    one = motion.empty_accumulator(lay, s, y.dtype)
+    acc = jax.tree.map(lambda a: jnp.asarray(a)[None], one)
+    k = jnp.full((1,), max(s.min_blocks, s.window), jnp.int32)
+    settled, _, features, _ = _features(lay, s, ring, acc, k)
+    return settled[0], jax.tree.map(lambda a: a[0], features)
+
+
 def no_verdict(blank: Features, ring: BlockRecord, acc, k, newest):
     """What `verdict` returns on blocks where nothing is judged: `blank` features
     (one row a lane) and nothing settled."""
     no = jnp.zeros(ring.end.shape[:1], bool)
-    return Verdict(no, no, blank), acc
+    return Verdict(no, no, blank, None), acc
 
 
 def write(out: Finished, done, rows: Finished) -> Finished:
@@ -199,12 +228,14 @@ def _status(lay: Layout, s: EngineSettings, pool: Pool, v: Verdict, k, y):
         Status.DIVERGED,
         jnp.where(settled | irregular, Status.SETTLED, Status.UNRESOLVED),
     )
+    if v.captured is not None:
+        status = jnp.where(settled & v.captured, Status.CAPTURED, status)
     return done, status
 
 
-def _block(model: ODEModel, s: EngineSettings, queue: Queue, blank: Features, carry):
+def _block(model: ODEModel, s: EngineSettings, queue: Queue, blank: Features, cap, carry):
     """One block of the whole pool: refill, integrate, record, judge, write. `blank`:
-    the features of lanes not judged at this block."""
+    the features of lanes not judged at this block; `cap`: a `Capture`, or None."""
     lay = Layout.of(model)
     J, W = s.judge_every, s.window
     pool, qpos, out, it = carry
@@ -219,6 +250,8 @@ def _block(model: ODEModel, s: EngineSettings, queue: Queue, blank: Features, ca
     judged = (pool.clock + 1) % J == 0
     judge = ft.partial(verdict, lay, s)
     v, acc = jax.lax.cond(judged, judge, ft.partial(no_verdict, blank), ring, pool.acc, k, slot)
+    if cap is not None:
+        v = captured(lay, cap, v, y, judged)
     done, status = _status(lay, s, pool, v, k, y)
     rows = Finished(pool.idx, status.astype(jnp.int32), k, v.features, y, None)
     out = jax.lax.cond(jnp.any(done), write, lambda out, *_: out, out, done, rows)
@@ -237,6 +270,7 @@ def run_queue(
     flush: Bool[Array, ""],
     qpos: Int[Array, ""],
     budget: Int[Array, ""],
+    capture: Capture | None = None,
 ) -> tuple[Pool, Int[Array, ""], Finished]:
     """Feed a queue of trials through the lane pool, from its position `qpos`.
 
@@ -245,7 +279,9 @@ def run_queue(
     queue position reached and the trials finished in this call. Calling it again
     with that position goes on exactly where it stopped: splitting a queue into calls
     changes no result, and keeps each call short (Ctrl-C, progress). Compiled once
-    per model, engine settings (`Settings.engine`), lanes and queue length.
+    per model, engine settings (`Settings.engine`), lanes and queue length (and
+    once more with a `capture` region: trials entering it are settled on its fixed
+    point, `Status.CAPTURED`).
     """
     lay, slots = Layout.of(model), queue.idx.shape[0] + pool.idx.shape[0]
     shapes = feature_shapes(lay, s, pool.ring, pool.acc)
@@ -257,7 +293,7 @@ def run_queue(
 
     start = (pool, jnp.asarray(qpos, jnp.int32), out, jnp.zeros((), jnp.int32))
     blank = jax.tree.map(jnp.asarray, record.blank(shapes, pool.idx.shape))
-    body = ft.partial(_block, model, s, queue, blank)
+    body = ft.partial(_block, model, s, queue, blank, capture)
     pool, qpos, out, _ = jax.lax.while_loop(cond, body, start)
     return pool, qpos, out
 

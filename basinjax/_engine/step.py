@@ -11,6 +11,7 @@ import dataclasses
 import functools as ft
 from typing import NamedTuple
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -359,3 +360,18 @@ def record_shapes(model: ODEModel, s: Settings, dtype) -> BlockRecord:
 
 def as_dtype(name: str):
     return np.float64 if name == "float64" else np.float32
+
+
+def in_dtype(model: ODEModel, dtype) -> ODEModel:
+    """The model with its floating `args` in the run's dtype (a copy: the user's model
+    is unchanged), so that a float32 run is float32 throughout; float64 runs take the
+    model as it is (python numbers stay weakly typed, results bit for bit)."""
+    if np.dtype(dtype) == np.float64 or model.args is None:
+        return model
+
+    def cast(x):
+        if isinstance(x, bool | int) or not np.issubdtype(np.asarray(x).dtype, np.floating):
+            return x
+        return np.asarray(x, dtype)
+
+    return eqx.tree_at(lambda m: m.args, model, jax.tree.map(cast, model.args))

@@ -30,3 +30,4 @@ class Outcome:
     unresolved_final: dict | None = None
     # Every trial's last state (models with `features` only).
     final: np.ndarray | None = None
+    captured: int = 0  # trials settled by a capture region (`_engine/capture`)

@@ -95,6 +95,7 @@ class Collector:
             self.status = np.full(n, Status.UNRESOLVED, np.int64)
             self.blocks = np.zeros(n, np.int64)
         self.done = Done(n)
+        self.captured = 0  # trials settled by a capture region (`_engine/capture`)
         # Counts per table entry, and of trials unresolved / diverged / not in the table.
         self.entry_counts = np.zeros(s.max_attractors, np.int64)
         self.fail_counts = {UNRESOLVED: 0, DIVERGED: 0, "overflow": 0}
@@ -124,6 +125,9 @@ class Collector:
             return 0
         idx = np.asarray(out.idx)[:c]
         status = np.asarray(out.status)[:c]
+        captured = status == Status.CAPTURED  # settled on a fixed point (`_engine/capture`)
+        self.captured += int(captured.sum())
+        status = np.where(captured, Status.SETTLED, status)
         features = jax.tree.map(lambda a: np.asarray(a)[:c], out.features)
         lab = np.concatenate(
             [self._group(_rows(features, i, i + self.batch), status[i : i + self.batch])

@@ -5,16 +5,16 @@ both hand it a function from trial indices to initial conditions, so both go thr
 the same integration and identification code path.
 """
 
+import dataclasses
 import os
 from collections.abc import Callable
 
-import equinox as eqx
 import jax
 import numpy as np
 from tqdm.auto import tqdm
 
 from .._engine import pool as engine
-from .._engine.step import as_dtype
+from .._engine.step import as_dtype, in_dtype
 from .._identify import symmetry
 from .._identify.outcome import Outcome
 from .._linear import kinds
@@ -74,21 +74,6 @@ def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int) -> Job:
     return Job(model, s.engine, initial, lanes, queue, pow2_at_least(width), dtype)
 
 
-def in_dtype(model: ODEModel, dtype) -> ODEModel:
-    """The model with its floating `args` in the run's dtype (a copy: the user's model
-    is unchanged), so that a float32 run is float32 throughout; float64 runs take the
-    model as it is (python numbers stay weakly typed, results bit for bit)."""
-    if np.dtype(dtype) == np.float64 or model.args is None:
-        return model
-
-    def cast(x):
-        if isinstance(x, bool | int) or not np.issubdtype(np.asarray(x).dtype, np.floating):
-            return x
-        return np.asarray(x, dtype)
-
-    return eqx.tree_at(lambda m: m.args, model, jax.tree.map(cast, model.args))
-
-
 def run(
     model: ODEModel,
     s: Settings,
@@ -100,6 +85,7 @@ def run(
     store=None,
     client=None,
     keep_trials: bool = True,
+    capture=None,
 ) -> Outcome:
     """Integrate trials 0..n-1 (initial conditions from `initial(indices)`).
 
@@ -108,12 +94,15 @@ def run(
     trials it already holds are read back instead of integrated, and every batch of
     finished trials is written to it before it is counted. With a Dask `client`, each
     queue is a task on the cluster, with a lane pool of its own. Without
-    `keep_trials`, only counts are kept: memory does not grow with n.
+    `keep_trials`, only counts are kept: memory does not grow with n. With a
+    `capture` (`_engine.capture.Capture`), trials entering its region settle there.
     """
     memory.release_if_needed()  # hundreds of models in one process: before the crash
     model = in_dtype(symmetry.resolve(model), as_dtype(s.dtype))  # before any tracing
     devices = worker_devices(s)
     job = job_for(model, s, initial, n, len(devices))
+    if capture is not None:
+        job = dataclasses.replace(job, capture=capture)
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
     shapes = engine.trial_feature_shapes(model, job.engine, job.dtype, job.lanes)
     collect = Collector(

@@ -105,7 +105,7 @@ def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
     out = Outcome(
         counts=counts, names=all_names, descs=merged_descs, representative=rep,
         label=None, status=None, blocks=None, initial=None, overflow=overflow,
-        spilled=c.spilled,
+        spilled=c.spilled, captured=c.captured,
     )  # fmt: skip
     if c.keep:
         out.label, out.status = _trial_labels(c, index, n_att)

@@ -28,7 +28,8 @@ class Job:
     the initial conditions of trial indices, and the shapes. `lanes` and `width` (the
     length every queue's arrays are padded to) come from the settings, not from the
     number of trials, so runs of any n reuse one compiled engine; `queue` (trials per
-    queue) splits the work evenly between the workers."""
+    queue) splits the work evenly between the workers. `capture`: a verified region
+    around a known fixed point (`_engine/capture`), or None."""
 
     model: ODEModel
     engine: EngineSettings
@@ -37,6 +38,7 @@ class Job:
     queue: int
     width: int
     dtype: Any
+    capture: Any = None
 
 
 def pow2_at_least(n: int) -> int:
@@ -68,7 +70,10 @@ def _calls(job: Job, pool, queue, flush: bool, device=None, stop=None):
     if device is not None:
         queue, flushing = jax.device_put((queue, flushing), device)
     qpos, budget = np.int32(0), np.int32(defaults.CALL_BLOCKS)
-    run = ft.partial(engine.run_queue, job.model, job.engine, flush=flushing, budget=budget)
+    run = ft.partial(
+        engine.run_queue, job.model, job.engine, flush=flushing, budget=budget,
+        capture=job.capture,
+    )  # fmt: skip
     while not engine.queue_done(pool, qpos, nq, flush):
         if stop is not None and stop.is_set():
             return

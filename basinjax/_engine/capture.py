@@ -1,0 +1,58 @@
+"""Capture: trials that enter a verified region around a known stable fixed point
+are settled on it there, instead of waiting for the settle test.
+
+Near a linearly stable fixed point x* a trial converges exponentially, but the settle
+test waits until the block extremes of two half windows agree to `settle_tol`: with a
+power grid's damping 0.1 (decay e^(-0.05 t)) that is ~260 time units after the
+trial came within 1 of x*. The region (`_linear.capture`) is a sublevel set
+{z' P z < level} of the quadratic Lyapunov function of the linearisation, in the
+coordinates `quotient` (shift symmetries quotiented out), on whose boundary the
+field itself was checked to point inward: a trial inside it stays inside and
+converges to x*. It is tested on judged blocks only, like the settle test, so a
+trial's result still depends on its initial state alone.
+"""
+
+from typing import NamedTuple
+
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float
+
+from .._identify import symmetry
+from .._identify.record import Features, Layout
+
+
+class Capture(NamedTuple):
+    """A verified capture region, as the engine takes it (arrays: one compilation
+    for any reference state of the same shapes)."""
+
+    centre: Float[Array, " state"]  # the fixed point x*
+    metric: Float[Array, "q q"]  # P, of the Lyapunov function V(z) = z' P z
+    level: Float[Array, ""]  # the region is V < level
+    features: Features  # one trial's features at rest at x* (`pool.rest_features`)
+
+
+def kept(lay: Layout) -> np.ndarray:
+    """The coordinates `quotient` keeps: all but each shift group's first member
+    (which carries the group's drift, a neutral direction of every fixed point)."""
+    firsts = {g[0] for g in lay.shifts if len(g) > 1}
+    return np.array([i for i in range(lay.dim) if i not in firsts], dtype=int)
+
+
+def quotient(lay: Layout, d):
+    """Deviations `d` (..., state) from x* in quotient coordinates (..., q): angles
+    wrapped, each shift group's members as differences from the member before
+    (`symmetry.chained`), its first member left out. numpy in, numpy out."""
+    z = lay.wrap(symmetry.chained(lay, lay.wrap(d), axis=-1))
+    return z[..., kept(lay)]
+
+
+def basis(lay: Layout) -> np.ndarray:
+    """C (q, state): `quotient` as a matrix, for deviations small enough not to wrap."""
+    return symmetry.chained(lay, np.eye(lay.dim), axis=0)[kept(lay)]
+
+
+def inside(lay: Layout, cap: Capture, y) -> Bool[Array, " lane"]:
+    """Which lanes' states `y` (lane, state) are in the capture region."""
+    z = quotient(lay, y - cap.centre[None])
+    return jnp.einsum("li,ij,lj->l", z, cap.metric, z) < cap.level

@@ -1,0 +1,126 @@
+"""A capture region around a stable fixed point, found and checked on the field.
+
+For the engine's capture (`_engine/capture.py`): in the quotient coordinates z (shift
+symmetries quotiented out) the linearisation dz/dt = A z at the fixed point x* has a
+quadratic Lyapunov function V(z) = z' P z, P solving A' P + P A = -I. Near x* the
+field makes V fall; how near is what the nonlinear terms decide. A candidate region
+{V < c} is accepted when the field itself (not its linearisation) points inward,
+dV/dt = 2 z' P C f(x* + C+ z) < 0, at `CAPTURE_SAMPLES` random points and both ends of
+every axis on each of the shells `CAPTURE_SHELLS` of it; c starts where the region's
+extent along some coordinate is `CAPTURE_EXTENT` and halves until it passes. The
+engine uses c / `CAPTURE_MARGIN`. The check samples, it does not prove: the margin
+and the shells are why a trial captured there would have settled on x* anyway (the
+tests compare the two, trial by trial).
+"""
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import scipy.linalg
+
+from .. import defaults
+from .._engine import capture as engine_capture
+from .._engine.pool import rest_features
+from .._engine.step import as_dtype, in_dtype
+from .._float64 import float64
+from .._identify import symmetry
+from .._identify.record import Layout
+from .._model import ODEModel
+from .._settings import Settings
+
+_SEED = 20261221  # fixed: the same region for the same model and state
+
+
+@eqx.filter_jit
+def _fields(model: ODEModel, Y):
+    return jax.vmap(lambda y: model.vector_field(0.0, y, model.args))(Y)
+
+
+@eqx.filter_jit
+def _jacobian(model: ODEModel, y):
+    return jax.jacfwd(lambda y: model.vector_field(0.0, y, model.args))(y)
+
+
+def _directions(P: np.ndarray, count: int) -> np.ndarray:
+    """(count + 2 q, q) points with V = z' P z = 1: random ones, uniform on the
+    ellipsoid's sphere image, and both ends of every axis."""
+    q = len(P)
+    u = np.random.default_rng(_SEED).normal(size=(count, q))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    L = np.linalg.cholesky(P)
+    w, Q = np.linalg.eigh(P)
+    axes = (Q / np.sqrt(w)).T
+    return np.concatenate([scipy.linalg.solve_triangular(L.T, u.T).T, axes, -axes])
+
+
+def _inward(model: ODEModel, x, C, Cp, P, Z) -> bool:
+    """Whether dV/dt < 0 at every point x* + C+ z of `Z` (the field itself)."""
+    F = np.asarray(_fields(model, jnp.asarray(x + Z @ Cp.T)))
+    return bool(np.all(np.einsum("ti,ij,tj->t", Z, P, F @ C.T) < 0))
+
+
+def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
+    """(C, C+, P, decay) at x*, or a string saying why there is no region."""
+    f = np.asarray(_fields(model, jnp.asarray(x[None])))[0]
+    if not np.all(np.abs(f) < defaults.CAPTURE_REST_TOL):
+        return f"the reference state is not at rest (|f| = {np.max(np.abs(f)):.2g})"
+    C = engine_capture.basis(lay)
+    Cp = np.linalg.pinv(C)
+    A = C @ np.asarray(_jacobian(model, jnp.asarray(x))) @ Cp
+    decay = -float(np.max(np.linalg.eigvals(A).real))
+    if not decay > 0:
+        return "the reference state is not linearly stable (shift symmetries left out)"
+    P = scipy.linalg.solve_continuous_lyapunov(A.T, -np.eye(len(A)))
+    P = (P + P.T) / 2
+    if not np.all(np.linalg.eigvalsh(P) > 0):
+        return "no Lyapunov function of the linearisation was found (ill-conditioned)"
+    return C, Cp, P, decay
+
+
+def _verified_level(model: ODEModel, x, C, Cp, P) -> float | None:
+    """The largest candidate level whose shells all pass `_inward`, or None."""
+    Z1 = _directions(P, defaults.CAPTURE_SAMPLES)
+    extent = np.sqrt(np.diag(np.linalg.inv(P)))  # of {V < 1} along each coordinate
+    c = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
+    for _ in range(defaults.CAPTURE_HALVINGS):
+        shells = [Z1 * np.sqrt(c * share) for share in defaults.CAPTURE_SHELLS]
+        if _inward(model, x, C, Cp, P, np.concatenate(shells)):
+            return c
+        c /= 2
+    return None
+
+
+@float64
+def region(model: ODEModel, s: Settings, state) -> tuple:
+    """(`Capture` or None, a dict describing it, or saying why there is none) around
+    the fixed point `state` of `model` (autonomous, smooth)."""
+    model = symmetry.resolve(model)
+    lay = Layout.of(model)
+    if lay.forced or lay.n_events:
+        return None, {"capture": "off: only autonomous models without events"}
+    x = np.asarray(state, np.float64)
+    found = _linearised(model, lay, x)
+    if isinstance(found, str):
+        return None, {"capture": f"off: {found}"}
+    C, Cp, P, decay = found
+    verified = _verified_level(model, x, C, Cp, P)
+    if verified is None:
+        return None, {"capture": "off: no region around the reference state was verified"}
+    dtype = as_dtype(s.dtype)
+    at_rest, features = rest_features(in_dtype(model, dtype), s.engine, jnp.asarray(x, dtype))
+    if not bool(at_rest):
+        return None, {"capture": "off: the settle test does not pass at the reference state"}
+    level = verified / defaults.CAPTURE_MARGIN
+    cap = engine_capture.Capture(
+        centre=x.astype(dtype), metric=P.astype(dtype), level=np.asarray(level, dtype),
+        features=jax.tree.map(np.asarray, features),
+    )  # fmt: skip
+    about = {
+        "capture": "on",
+        "capture_level": level,
+        "capture_verified_level": verified,
+        "capture_decay": decay,
+        "capture_samples": defaults.CAPTURE_SAMPLES,
+    }
+    return cap, about
