@@ -557,10 +557,10 @@ verified)."""
 
 CAPTURE_SAMPLES = 4096
 """Random points per shell of a candidate capture region at which the field must point
-inward (dV/dt < 0), besides both ends of each of its axes: the ends of the longest
-axes are where the decay is slowest. At 4,096 a 199-dimensional grid's region passed
-where twice its verified level already failed (the first failure seen at 4,096 and at
-16,384 alike)."""
+inward (dV/dt < 0), besides both ends of each of its axes (the ends of the longest
+axes are where the decay is slowest) and a gradient ascent from the worst of them
+(`CAPTURE_ASCENT_STARTS`). A few thousand points cost milliseconds even for a
+200-dimensional grid."""
 
 CAPTURE_SHELLS = (1.0, 0.5, 0.25, 0.125)
 """The sublevels, as shares of the candidate level, whose boundaries are sampled: the
@@ -570,7 +570,8 @@ inside it."""
 CAPTURE_MARGIN = 10.0
 """The level used is the verified one divided by this: the check samples the region's
 boundary, it does not prove it, so a trial is captured only well inside. It costs
-ln(10) / decay rate, ~23 blocks of a power grid with damping 0.1."""
+ln(10) / (V's decay rate, twice the slowest eigenvalue's): ~23 time units of a power
+grid with damping 0.1."""
 
 CAPTURE_HALVINGS = 40
 """Candidate levels tried, each half the one before, from the one `CAPTURE_EXTENT`
@@ -580,3 +581,16 @@ CAPTURE_REST_TOL = 1e-8
 """The reference state is a fixed point when every component of the field there is
 below this: a state Newton solved (`fixed_point`, `synchronous_state`) is at ~1e-14; a
 state that rotates or drifts is not captured."""
+
+CAPTURE_ASCENT_STARTS = 32
+"""Points of each shell, those where dV/dt / V is highest, from which a gradient ascent
+looks for where the field points least inward: in 199 dimensions 4,096 random points
+cover a shell thinly, the ascent goes where they may have missed."""
+
+CAPTURE_ASCENT_STEPS = 25
+"""Steps of that ascent, each moving a point by `CAPTURE_ASCENT_STEP` of its norm
+along the gradient and back onto the shell."""
+
+CAPTURE_ASCENT_STEP = 0.05
+"""The ascent's step, a share of the point's norm: small enough to follow the rate's
+landscape on the shell, 25 of them reach ~1.25 norms away."""

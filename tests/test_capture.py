@@ -55,6 +55,8 @@ def test_no_region_where_the_state_is_not_a_stable_fixed_point():
         (bj.ODEModel(lambda t, y, a: jnp.stack([y[1], -y[0]]), ("x", "v")), [0.0, 0.0],
          "not linearly stable"),  # a centre: neutral, not attracting
     ]  # fmt: skip
+    wells = bj.ODEModel(_cubic, ("x",), features=lambda y, args: y)
+    cases.append((wells, [0.0], "its own `features`"))
     for model, state, why in cases:
         cap, about = region(model, bj.Settings(), np.asarray(state))
         assert cap is None and why in about["capture"], about
@@ -79,6 +81,32 @@ def test_single_node_with_capture_reaches_the_same_attractors_in_fewer_blocks():
     assert 0 < on.attrs["captured"] <= back.sum() and off.attrs["captured"] == 0
     assert on.blocks.values[back].mean() < 0.5 * off.blocks.values[back].mean()
     np.testing.assert_array_equal(on.blocks.values[~back], off.blocks.values[~back])
+
+
+def _torqued(t, y, args):
+    return jnp.stack([y[1], 0.5 - 0.3 * y[1] - jnp.sin(y[0])])  # rest or running
+
+
+def test_an_angle_with_no_symmetry_and_a_region_too_large_is_caught_trial_by_trial(monkeypatch):
+    """A pendulum with torque 0.5 and damping 0.3 rests at asin(0.5) or runs: an angle
+    with no shift symmetry (wrapped, not quotiented). With capture every trial does
+    what it does without; a region 10^6 times the verified level (the margin undone)
+    swallows running trials, which the same comparison shows."""
+    model = bj.ODEModel(_torqued, ("theta", "w"), angles=("theta",))
+    rest = np.array([math.asin(0.5), 0.0])
+    box = [{"theta": (-math.pi, math.pi), "w": (-4.0, 4.0)}]
+    kw = dict(seed=1, progress=False, **FAST)
+    name = lambda r: np.asarray(r.attractor.values)[r.label.values]  # noqa: E731
+    off = bj.single_node_basin_stability(model, rest, box, 96, capture=False, **kw)
+    on = bj.single_node_basin_stability(model, rest, box, 96, **kw)
+    assert on.attrs["capture"] == "on" and on.attrs["captured"] > 0
+    runs = name(off) != off.attrs["synchronous"]
+    assert 0.1 < runs.mean() < 0.9  # both attractors are reached
+    np.testing.assert_array_equal(name(on), name(off))
+    assert (on.blocks.values <= off.blocks.values).all()
+    monkeypatch.setattr(bj.defaults, "CAPTURE_MARGIN", 1e-6)
+    wide = bj.single_node_basin_stability(model, rest, box, 96, **kw)
+    assert (name(wide) != name(off)).any()
 
 
 def test_the_capture_argument_is_checked():

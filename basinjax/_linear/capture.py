@@ -6,7 +6,8 @@ quadratic Lyapunov function V(z) = z' P z, P solving A' P + P A = -I. Near x* th
 field makes V fall; how near is what the nonlinear terms decide. A candidate region
 {V < c} is accepted when the field itself (not its linearisation) points inward,
 dV/dt = 2 z' P C f(x* + C+ z) < 0, at `CAPTURE_SAMPLES` random points and both ends of
-every axis on each of the shells `CAPTURE_SHELLS` of it; c starts where the region's
+every axis on each of the shells `CAPTURE_SHELLS` of it, and where a gradient ascent of
+(dV/dt) / V from the worst of them ends; c starts where the region's
 extent along some coordinate is `CAPTURE_EXTENT` and halves until it passes. The
 engine uses c / `CAPTURE_MARGIN`. The check samples, it does not prove: the margin
 and the shells are why a trial captured there would have settled on x* anyway (the
@@ -37,6 +38,40 @@ def _fields(model: ODEModel, Y):
     return jax.vmap(lambda y: model.vector_field(0.0, y, model.args))(Y)
 
 
+def _rate_one(model: ODEModel, x, C, Cp, P, z):
+    """(dV/dt) / V at x* + C+ z, of the field itself."""
+    f = model.vector_field(0.0, x + Cp @ z, model.args)
+    return 2 * (z @ P @ (C @ f)) / (z @ P @ z)
+
+
+@eqx.filter_jit
+def _rates(model: ODEModel, x, C, Cp, P, Z):
+    return jax.vmap(lambda z: _rate_one(model, x, C, Cp, P, z))(Z)
+
+
+def _ascent_step(model: ODEModel, x, C, Cp, P, Z, level):
+    """One step up the gradient of the rate, back onto the shell V = level: towards
+    where the field points least inward (the random points may miss it in many
+    dimensions)."""
+    g = jax.vmap(jax.grad(lambda z: _rate_one(model, x, C, Cp, P, z)))(Z)
+    size = jnp.linalg.norm(Z, axis=1, keepdims=True) / jnp.linalg.norm(g, axis=1, keepdims=True)
+    Z = Z + defaults.CAPTURE_ASCENT_STEP * jnp.nan_to_num(size) * g
+    return Z * jnp.sqrt(level / jnp.einsum("ti,ij,tj->t", Z, P, Z))[:, None]
+
+
+@eqx.filter_jit
+def _worst_after_ascent(model: ODEModel, x, C, Cp, P, Z, level):
+    """The highest rate met on `CAPTURE_ASCENT_STEPS` steps up from the points `Z`."""
+
+    def body(_, carry):
+        Z, worst = carry
+        Z = _ascent_step(model, x, C, Cp, P, Z, level)
+        return Z, jnp.maximum(worst, jnp.max(_rates(model, x, C, Cp, P, Z)))
+
+    start = (Z, jnp.max(_rates(model, x, C, Cp, P, Z)))
+    return jax.lax.fori_loop(0, defaults.CAPTURE_ASCENT_STEPS, body, start)[1]
+
+
 @eqx.filter_jit
 def _jacobian(model: ODEModel, y):
     return jax.jacfwd(lambda y: model.vector_field(0.0, y, model.args))(y)
@@ -54,10 +89,17 @@ def _directions(P: np.ndarray, count: int) -> np.ndarray:
     return np.concatenate([scipy.linalg.solve_triangular(L.T, u.T).T, axes, -axes])
 
 
-def _inward(model: ODEModel, x, C, Cp, P, Z) -> bool:
-    """Whether dV/dt < 0 at every point x* + C+ z of `Z` (the field itself)."""
-    F = np.asarray(_fields(model, jnp.asarray(x + Z @ Cp.T)))
-    return bool(np.all(np.einsum("ti,ij,tj->t", Z, P, F @ C.T) < 0))
+def _inward(model: ODEModel, x, C, Cp, P, Z1, level: float) -> bool:
+    """Whether dV/dt < 0 on the shell V = level: at the points `Z1` (on V = 1) scaled
+    to it, and after `CAPTURE_ASCENT_STEPS` steps up the rate from the
+    `CAPTURE_ASCENT_STARTS` of them where it is highest."""
+    args = tuple(jnp.asarray(a) for a in (x, C, Cp, P))
+    rates = np.asarray(_rates(model, *args, jnp.asarray(Z1 * np.sqrt(level))))
+    if not np.all(rates < 0):
+        return False
+    starts = Z1[np.argsort(rates)[-defaults.CAPTURE_ASCENT_STARTS :]] * np.sqrt(level)
+    level = jnp.asarray(level)  # traced: one compilation for every level
+    return bool(_worst_after_ascent(model, *args, jnp.asarray(starts), level) < 0)
 
 
 def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
@@ -70,7 +112,10 @@ def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
     A = C @ np.asarray(_jacobian(model, jnp.asarray(x))) @ Cp
     decay = -float(np.max(np.linalg.eigvals(A).real))
     if not decay > 0:
-        return "the reference state is not linearly stable (shift symmetries left out)"
+        return (
+            "the reference state is not linearly stable once the shift symmetries are "
+            "left out (a neutral direction of a symmetry not found or declared counts)"
+        )
     P = scipy.linalg.solve_continuous_lyapunov(A.T, -np.eye(len(A)))
     P = (P + P.T) / 2
     if not np.all(np.linalg.eigvalsh(P) > 0):
@@ -84,8 +129,7 @@ def _verified_level(model: ODEModel, x, C, Cp, P) -> float | None:
     extent = np.sqrt(np.diag(np.linalg.inv(P)))  # of {V < 1} along each coordinate
     c = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
     for _ in range(defaults.CAPTURE_HALVINGS):
-        shells = [Z1 * np.sqrt(c * share) for share in defaults.CAPTURE_SHELLS]
-        if _inward(model, x, C, Cp, P, np.concatenate(shells)):
+        if all(_inward(model, x, C, Cp, P, Z1, c * k) for k in defaults.CAPTURE_SHELLS):
             return c
         c /= 2
     return None
@@ -99,6 +143,8 @@ def region(model: ODEModel, s: Settings, state) -> tuple:
     lay = Layout.of(model)
     if lay.forced or lay.n_events:
         return None, {"capture": "off: only autonomous models without events"}
+    if model.features is not None:  # read from each trial's last state, at its settling
+        return None, {"capture": "off: a model with its own `features` (read at settling)"}
     x = np.asarray(state, np.float64)
     found = _linearised(model, lay, x)
     if isinstance(found, str):
