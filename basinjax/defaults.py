@@ -188,6 +188,20 @@ LANES = 512
 is refilled with the next trial of the chunk. ~500-1000 keeps the working set in the
 CPU's L2 cache (measured: chunks of ~1,000 beat one huge vmap by 20-25%)."""
 
+LANE_STATE = 32768
+"""At most this many state numbers side by side (lanes x dim) in a lane pool: a power of
+two of lanes below it, never more than `LANES` nor fewer than `LANES_MIN`. The pool's
+working set grows with both; past the CPU's caches each step waits on memory. One
+core, trajectory-steps/s of the engine at 64 / 128 / 256 / 512 lanes (2-core AVX-512
+VM): the 100-node swing grid (dim 200) 1.38e5 / 1.46e5 / 1.13e5 / 0.82e5; a ring of
+200 Kuramoto oscillators 1.07e5 at 128 against 0.98e5 at 512; ring of 50 3.8e5 at 256
+and 3.7e5 at 512; ring of 10 2.57e6 / 2.63e6 at 256 / 512. Models up to dim 64 keep
+512 lanes."""
+
+LANES_MIN = 64
+"""The fewest lanes the dimension rule (`LANE_STATE`) leaves a pool: below it the
+per-call work of the pool (judging, refilling) is spread over too few trials."""
+
 CHUNK_SIZE = 8192
 """Trials handed to one compiled call. Memory is O(chunk) whatever `n` is; 16 x LANES
 keeps the idle tail of the lane pool (the last trials finishing alone) small."""

@@ -197,8 +197,10 @@ def test_the_lightly_compiled_programs_give_what_xla_s_default_gives(monkeypatch
     spy.lower = light.lower
     monkeypatch.setattr(table, "group", spy)
     m = bj.models.duffing_pendulum(**CASES[1])
-    bj.basin_stability(m, PAPER_RANGES, 600, seed=3, progress=False, linear_stability=False)
-    assert len(calls) >= 2 and int(calls[-1][0][3]) >= 2  # a table with entries
+    # Trials are grouped 2 x lanes (1,024) at a time: 2,600 make three batches, the
+    # later ones against a table with entries.
+    bj.basin_stability(m, PAPER_RANGES, 2600, seed=3, progress=False, linear_stability=False)
+    assert len(calls) >= 3 and int(calls[-1][0][3]) >= 2
     plain = jax.jit(light.__wrapped__, static_argnames="angles")
     for args, kw, out in calls:
         for a, b in zip(jax.tree.leaves(plain(*args, **kw)), jax.tree.leaves(out), strict=True):

@@ -177,6 +177,18 @@ def test_results_do_not_depend_on_lanes_or_chunk_size():
     np.testing.assert_array_equal(a["count"].values, b["count"].values)
 
 
+def test_a_high_dimensional_model_runs_fewer_lanes():
+    # `LANE_STATE`: lanes x dim at most 32,768 (a power of two of lanes, 64 at least,
+    # `lanes` at most); the 100-node grid ran 1.8x faster per step at 128 than at 512.
+    from basinjax._run.driver import lanes_for
+
+    s, big = bj.Settings(), 10**6
+    got = {d: lanes_for(s, big, 2, d) for d in (4, 64, 65, 200, 512, 10**4)}
+    assert got == {4: 512, 64: 512, 65: 256, 200: 128, 512: 64, 10**4: 64}
+    assert lanes_for(s.replace(lanes=32), big, 2, 4) == 32  # the setting stays a cap
+    assert lanes_for(s, 100, 2, 200) == 16  # small runs as before: an eighth
+
+
 def test_diffrax_rk4_tableau_in_the_lane_pool_matches_the_written_out_step():
     """Issue 26: diffrax's `solver.step` of the classical RK4 tableau runs in the same
     batch loop as the written-out RK4 and agrees with it to round-off (the two sum the

@@ -326,9 +326,10 @@ def test_every_nodes_own_attractors_fit_the_single_node_table():
     # A large network's table stays within TABLE_BYTES for the grouping's comparison.
     from basinjax._analysis.single_node import _table_size
 
+    # Its pools have 128 lanes at dim 200 (`LANE_STATE`): batches of 256 trials.
     grid = bj.ODEModel(_wells, tuple(f"x{i}" for i in range(200)))
-    size = _table_size(grid, bj.Settings(), 100)
-    assert size == bj.defaults.TABLE_BYTES // (8 * 2 * bj.Settings().lanes * 200) < 64 + 400
+    assert _table_size(grid, bj.Settings(), 100) == 64 + 400 < 2**28 // (8 * 2 * 128 * 200)
+    assert _table_size(grid, bj.Settings(), 200) == 2**28 // (8 * 2 * 128 * 200) < 64 + 800
 
 
 def test_single_node_arguments_are_checked():

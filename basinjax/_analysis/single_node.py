@@ -233,9 +233,11 @@ def single_node_basin_stability(
 def _table_size(model: ODEModel, s, nodes: int) -> int:
     """The attractor table of a single-node run: room for `MAX_ATTRACTORS_PER_NODE`
     attractors a node, within `TABLE_BYTES` for the grouping's comparison of a batch
-    (2 x lanes trials) against the table, and never less than the model's own."""
+    (2 x lanes trials, the lanes of a full pool at this dimension) against the table,
+    and never less than the model's own."""
     want = defaults.MAX_ATTRACTORS + defaults.MAX_ATTRACTORS_PER_NODE * nodes
-    fits = defaults.TABLE_BYTES // (8 * 2 * s.lanes * model.dim)
+    lanes = driver.lanes_for(s, INT32_MAX, 1, model.dim)  # a full pool's, for this dim
+    fits = defaults.TABLE_BYTES // (8 * 2 * lanes * model.dim)
     return max(s.max_attractors, min(want, fits))
 
 

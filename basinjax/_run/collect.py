@@ -1,5 +1,5 @@
-"""The collector: finished trials grouped into attractors as they arrive, one bit a
-trial to know which are done, and the per-trial data kept."""
+"""The collector: finished trials grouped into attractors a batch at a time as they
+arrive, one bit a trial to know which are done, and the per-trial data kept."""
 
 from typing import NamedTuple
 
@@ -96,6 +96,8 @@ class Collector:
             self.blocks = np.zeros(n, np.int64)
         self.done = Done(n)
         self.captured = 0  # trials settled by a capture region (`_engine/capture`)
+        self._waiting: list = []  # finished trials not grouped yet (`flush`)
+        self._n_waiting = 0
         # Counts per table entry, and of trials unresolved / diverged / not in the table.
         self.entry_counts = np.zeros(s.max_attractors, np.int64)
         self.fail_counts = {UNRESOLVED: 0, DIVERGED: 0, "overflow": 0}
@@ -106,7 +108,7 @@ class Collector:
 
     @property
     def n_used(self) -> int:
-        """Entries of the attractor table in use."""
+        """Entries of the attractor table in use (after `flush`)."""
         return int(np.asarray(self.table[1]))
 
     def precompile(self, executor) -> None:
@@ -119,7 +121,9 @@ class Collector:
         self._compiling = executor.submit(float64(lower))  # threads start without x64
 
     def __call__(self, out) -> int:
-        """Take a batch of finished trials (a `Finished`, or the same as numpy)."""
+        """Take a batch of finished trials (a `Finished`, or the same as numpy). They
+        are grouped once `batch` of them are waiting (`flush`): `group` costs the
+        same for one trial as for a batch, and a run's calls each finish a few."""
         c = int(out.count)
         if c == 0:
             return 0
@@ -129,6 +133,27 @@ class Collector:
         self.captured += int(captured.sum())
         status = np.where(captured, Status.SETTLED, status)
         features = jax.tree.map(lambda a: np.asarray(a)[:c], out.features)
+        final = np.asarray(out.final)[:c]
+        self.done.mark(idx)
+        if self.keep:
+            self.blocks[idx] = np.asarray(out.blocks)[:c]
+        if self.final is not None:  # every trial's last state (`_run/featurize`)
+            self.final[idx] = final
+        self._waiting.append((idx, status, features, final))
+        self._n_waiting += c
+        if self._n_waiting >= self.batch:
+            self.flush()
+        return c
+
+    def flush(self) -> None:
+        """Group the trials waiting, in the order they arrived (the labels are those
+        of grouping them call by call: `group` takes a batch's trials in order)."""
+        if not self._waiting:
+            return
+        parts, self._waiting, self._n_waiting = self._waiting, [], 0
+        idx, status, final = (np.concatenate([p[i] for p in parts]) for i in (0, 1, 3))
+        features = jax.tree.map(lambda *a: np.concatenate(a), *[p[2] for p in parts])
+        c = len(idx)
         lab = np.concatenate(
             [self._group(_rows(features, i, i + self.batch), status[i : i + self.batch])
              for i in range(0, c, self.batch)]
@@ -136,12 +161,7 @@ class Collector:
         self._spill(features, status, lab)
         if self.keep:
             self.label[idx], self.status[idx] = lab, status
-            self.blocks[idx] = np.asarray(out.blocks)[:c]
-        self.done.mark(idx)
         self._count(lab, status)
-        final = np.asarray(out.final)[:c]
-        if self.final is not None:  # every trial's last state (`_run/featurize`)
-            self.final[idx] = final
         if self.keep:  # where an unresolved trial ended: `_run/proximity` goes on from it
             for j in np.flatnonzero(status == Status.UNRESOLVED):
                 self.unresolved_final[int(idx[j])] = final[j]
@@ -150,7 +170,6 @@ class Collector:
             j = members[np.argmin(idx[members])]
             if int(k) not in self.rep or idx[j] < self.rep[int(k)].trial:
                 self.rep[int(k)] = Representative(int(idx[j]), _row(features, j), final[j])
-        return c
 
     def _count(self, lab, status) -> None:
         settled = status == Status.SETTLED

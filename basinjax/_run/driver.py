@@ -13,6 +13,7 @@ import jax
 import numpy as np
 from tqdm.auto import tqdm
 
+from .. import defaults
 from .._engine import pool as engine
 from .._engine.step import as_dtype, in_dtype
 from .._identify import symmetry
@@ -45,14 +46,16 @@ def _ceil_div(a: int, b: int) -> int:
     return -(-a // b)
 
 
-def lanes_for(s: Settings, n: int, workers: int) -> int:
-    """Lanes of each worker's pool: `s.lanes`, unless a worker has fewer than half
-    that many trials; then an eighth (or a 64th) of it. So the lanes, and with them
-    the compiled engine, are the same for every n from ~lanes/2 trials a worker up
-    (n >= 512 at the defaults on two cores), and small runs (tests, probes) do not
-    integrate hundreds of idle lanes; at most three engines per model."""
+def lanes_for(s: Settings, n: int, workers: int, dim: int = 1) -> int:
+    """Lanes of each worker's pool: `s.lanes` (at most `LANE_STATE / dim`, a power of
+    two, for a high-dimensional model), unless a worker has fewer than half that many
+    trials; then an eighth (or a 64th) of it. So the lanes, and with them the compiled
+    engine, are the same for every n from ~lanes/2 trials a worker up (n >= 512 at the
+    defaults on two cores), and small runs (tests, probes) do not integrate hundreds
+    of idle lanes; at most three engines per model."""
     per_worker = max(1, -(-n // workers))
-    lanes = s.lanes
+    fits = 1 << max(0, (defaults.LANE_STATE // max(dim, 1)).bit_length() - 1)
+    lanes = min(s.lanes, max(fits, defaults.LANES_MIN))
     for _ in range(2):
         if per_worker < lanes // 2 and lanes // 8 >= 8:
             lanes //= 8
@@ -64,7 +67,7 @@ def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int) -> Job:
     lanes, at most `chunk_size`) so that the round robin gives every worker the same
     share (n = 10,000 on two workers once went as 8,192 and 1,808), and queue arrays
     of one length fixed by the settings."""
-    lanes = lanes_for(s, n, workers)
+    lanes = lanes_for(s, n, workers, model.dim)
     per_worker = max(1, -(-n // workers))
     queues = _ceil_div(per_worker, s.chunk_size)  # per worker
     queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes

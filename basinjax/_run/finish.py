@@ -64,6 +64,7 @@ def _same_rest(model, s, descs: list[Attractor]) -> list[int]:
 
 
 def finish(model, s, c: Collector, y0: np.ndarray | None) -> Outcome:
+    c.flush()  # the trials still waiting to be grouped
     n_used = c.n_used
     reps = [c.rep[k] for k in range(n_used)]  # `collect.Representative`s
     overflow = c.fail_counts["overflow"]
