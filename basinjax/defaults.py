@@ -189,8 +189,10 @@ is refilled with the next trial of the chunk. ~500-1000 keeps the working set in
 CPU's L2 cache (measured: chunks of ~1,000 beat one huge vmap by 20-25%)."""
 
 LANE_STATE = 32768
-"""At most this many state numbers side by side (lanes x dim) in a lane pool: a power of
-two of lanes below it, never more than `LANES` nor fewer than `LANES_MIN`. The pool's
+"""On a CPU, at most this many state numbers side by side (lanes x dim) in a lane pool:
+a power of two of lanes below it, never more than the `lanes` setting nor fewer than
+`LANES_MIN` (on a GPU, or on a Dask cluster whose workers may be GPUs, the setting
+alone). The pool's
 working set grows with both; past the CPU's caches each step waits on memory. One
 core, trajectory-steps/s of the engine at 64 / 128 / 256 / 512 lanes (2-core AVX-512
 VM): the 100-node swing grid (dim 200) 1.38e5 / 1.46e5 / 1.13e5 / 0.82e5; a ring of
@@ -229,8 +231,9 @@ TABLE_BYTES = 2**28
 """The most memory (bytes, 256 MiB) the grouping's comparison of one batch of trials
 against the attractor table may take where basinjax chooses the table's size (a
 single-node run): the comparison holds batch x entries x dimension float64 values,
-76 MB for a 64-entry table of a 100-node grid and 528 MB at 464 entries (measured),
-so a table growing with the nodes is capped here (156 entries at dimension 200)."""
+76 MB for a 64-entry table of a 100-node grid and 528 MB at 464 entries (measured at
+512 lanes, batches of 1,024), so a table growing with the nodes is capped here: at
+dimension 200 the pool has 128 lanes (`LANE_STATE`), batches of 256, 655 entries."""
 
 SADDLE_SHARE = 0.05
 """A linearly unstable orbit (a saddle) attracts no open set of initial conditions:

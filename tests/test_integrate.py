@@ -183,10 +183,13 @@ def test_a_high_dimensional_model_runs_fewer_lanes():
     from basinjax._run.driver import lanes_for
 
     s, big = bj.Settings(), 10**6
-    got = {d: lanes_for(s, big, 2, d) for d in (4, 64, 65, 200, 512, 10**4)}
+    got = {d: lanes_for(s, big, 2, d, cpu=True) for d in (4, 64, 65, 200, 512, 10**4)}
     assert got == {4: 512, 64: 512, 65: 256, 200: 128, 512: 64, 10**4: 64}
-    assert lanes_for(s.replace(lanes=32), big, 2, 4) == 32  # the setting stays a cap
-    assert lanes_for(s, 100, 2, 200) == 16  # small runs as before: an eighth
+    assert lanes_for(s.replace(lanes=32), big, 2, 4, cpu=True) == 32  # a cap
+    assert lanes_for(s, 100, 2, 200, cpu=True) == 16  # small runs as before: an eighth
+    # Only on a CPU (its caches): a GPU's lanes are the setting, e.g. lanes=65536.
+    assert lanes_for(s.replace(lanes=65536), big, 1, 4, cpu=False) == 65536
+    assert lanes_for(s.replace(lanes=65536), big, 1, 4, cpu=True) == 8192
 
 
 def test_diffrax_rk4_tableau_in_the_lane_pool_matches_the_written_out_step():

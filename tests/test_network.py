@@ -11,6 +11,7 @@ of the synchronous one).
 
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -326,7 +327,9 @@ def test_every_nodes_own_attractors_fit_the_single_node_table():
     # A large network's table stays within TABLE_BYTES for the grouping's comparison.
     from basinjax._analysis.single_node import _table_size
 
-    # Its pools have 128 lanes at dim 200 (`LANE_STATE`): batches of 256 trials.
+    # On a CPU its pools have 128 lanes at dim 200 (`LANE_STATE`): batches of 256.
+    if jax.default_backend() != "cpu":
+        return
     grid = bj.ODEModel(_wells, tuple(f"x{i}" for i in range(200)))
     assert _table_size(grid, bj.Settings(), 100) == 64 + 400 < 2**28 // (8 * 2 * 128 * 200)
     assert _table_size(grid, bj.Settings(), 200) == 2**28 // (8 * 2 * 128 * 200) < 64 + 800

@@ -23,8 +23,9 @@ import numpy as np
 from .._engine import step
 from .._engine.step import in_dtype
 from .._model import ODEModel
+from .._run.driver import lanes_for
 from .._settings import Settings
-from .._validate import is_real
+from .._validate import INT32_MAX, is_real
 
 
 def region_bounds(model: ODEModel, region) -> tuple[np.ndarray, np.ndarray]:
@@ -90,7 +91,7 @@ def survived(model: ODEModel, s: Settings, y0: np.ndarray, region, time: float) 
     s = step.fixed_step(model, s)
     dtype = step.as_dtype(s.dtype)
     model = in_dtype(model, dtype)  # a float32 run is float32 throughout
-    width = s.lanes
+    width = lanes_for(s, INT32_MAX, 1, model.dim)  # a full pool's, as the run's
     out = []
     for start in range(0, len(y0), width):
         chunk = np.asarray(y0[start : start + width], dtype)

@@ -299,9 +299,12 @@ def run_queue(
 
 
 def finished_rows(out: Finished) -> Finished:
-    """The finished rows of one call's output (on the host): only they travel on."""
+    """The finished rows of one call's output (on the host): only they travel on,
+    copied (a slice would keep the whole call's output alive while the collector
+    waits for a batch: ~157 MB a call for a 100-node grid)."""
     c = int(out.count)
-    return jax.tree.map(lambda a: a[:c], out._replace(count=None))._replace(count=out.count)
+    rows = jax.tree.map(lambda a: np.array(a[:c]), out._replace(count=None))
+    return rows._replace(count=out.count)
 
 
 def queue_done(pool: Pool, qpos, n_queue, flush) -> bool:

@@ -14,6 +14,8 @@ and the shells are why a trial captured there would have settled on x* anyway (t
 tests compare the two, trial by trial).
 """
 
+from typing import NamedTuple
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -38,37 +40,46 @@ def _fields(model: ODEModel, Y):
     return jax.vmap(lambda y: model.vector_field(0.0, y, model.args))(Y)
 
 
-def _rate_one(model: ODEModel, x, C, Cp, P, z):
+class Linearised(NamedTuple):
+    """x*, the quotient map C (q, state) and a right inverse C+, and P of V = z' P z."""
+
+    x: np.ndarray
+    C: np.ndarray
+    Cp: np.ndarray
+    P: np.ndarray
+
+
+def _rate_one(model: ODEModel, lin: Linearised, z):
     """(dV/dt) / V at x* + C+ z, of the field itself."""
-    f = model.vector_field(0.0, x + Cp @ z, model.args)
-    return 2 * (z @ P @ (C @ f)) / (z @ P @ z)
+    f = model.vector_field(0.0, lin.x + lin.Cp @ z, model.args)
+    return 2 * (z @ lin.P @ (lin.C @ f)) / (z @ lin.P @ z)
 
 
 @eqx.filter_jit
-def _rates(model: ODEModel, x, C, Cp, P, Z):
-    return jax.vmap(lambda z: _rate_one(model, x, C, Cp, P, z))(Z)
+def _rates(model: ODEModel, lin: Linearised, Z):
+    return jax.vmap(lambda z: _rate_one(model, lin, z))(Z)
 
 
-def _ascent_step(model: ODEModel, x, C, Cp, P, Z, level):
+def _ascent_step(model: ODEModel, lin: Linearised, Z, level):
     """One step up the gradient of the rate, back onto the shell V = level: towards
     where the field points least inward (the random points may miss it in many
     dimensions)."""
-    g = jax.vmap(jax.grad(lambda z: _rate_one(model, x, C, Cp, P, z)))(Z)
+    g = jax.vmap(jax.grad(lambda z: _rate_one(model, lin, z)))(Z)
     size = jnp.linalg.norm(Z, axis=1, keepdims=True) / jnp.linalg.norm(g, axis=1, keepdims=True)
     Z = Z + defaults.CAPTURE_ASCENT_STEP * jnp.nan_to_num(size) * g
-    return Z * jnp.sqrt(level / jnp.einsum("ti,ij,tj->t", Z, P, Z))[:, None]
+    return Z * jnp.sqrt(level / jnp.einsum("ti,ij,tj->t", Z, lin.P, Z))[:, None]
 
 
 @eqx.filter_jit
-def _worst_after_ascent(model: ODEModel, x, C, Cp, P, Z, level):
+def _worst_after_ascent(model: ODEModel, lin: Linearised, Z, level):
     """The highest rate met on `CAPTURE_ASCENT_STEPS` steps up from the points `Z`."""
 
     def body(_, carry):
         Z, worst = carry
-        Z = _ascent_step(model, x, C, Cp, P, Z, level)
-        return Z, jnp.maximum(worst, jnp.max(_rates(model, x, C, Cp, P, Z)))
+        Z = _ascent_step(model, lin, Z, level)
+        return Z, jnp.maximum(worst, jnp.max(_rates(model, lin, Z)))
 
-    start = (Z, jnp.max(_rates(model, x, C, Cp, P, Z)))
+    start = (Z, jnp.max(_rates(model, lin, Z)))
     return jax.lax.fori_loop(0, defaults.CAPTURE_ASCENT_STEPS, body, start)[1]
 
 
@@ -89,21 +100,21 @@ def _directions(P: np.ndarray, count: int) -> np.ndarray:
     return np.concatenate([scipy.linalg.solve_triangular(L.T, u.T).T, axes, -axes])
 
 
-def _inward(model: ODEModel, x, C, Cp, P, Z1, level: float) -> bool:
+def _inward(model: ODEModel, lin: Linearised, Z1, level: float) -> bool:
     """Whether dV/dt < 0 on the shell V = level: at the points `Z1` (on V = 1) scaled
     to it, and after `CAPTURE_ASCENT_STEPS` steps up the rate from the
     `CAPTURE_ASCENT_STARTS` of them where it is highest."""
-    args = tuple(jnp.asarray(a) for a in (x, C, Cp, P))
-    rates = np.asarray(_rates(model, *args, jnp.asarray(Z1 * np.sqrt(level))))
+    lin = Linearised(*(jnp.asarray(a) for a in lin))
+    rates = np.asarray(_rates(model, lin, jnp.asarray(Z1 * np.sqrt(level))))
     if not np.all(rates < 0):
         return False
     starts = Z1[np.argsort(rates)[-defaults.CAPTURE_ASCENT_STARTS :]] * np.sqrt(level)
     level = jnp.asarray(level)  # traced: one compilation for every level
-    return bool(_worst_after_ascent(model, *args, jnp.asarray(starts), level) < 0)
+    return bool(_worst_after_ascent(model, lin, jnp.asarray(starts), level) < 0)
 
 
 def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
-    """(C, C+, P, decay) at x*, or a string saying why there is no region."""
+    """(`Linearised`, decay rate) at x*, or a string saying why there is no region."""
     f = np.asarray(_fields(model, jnp.asarray(x[None])))[0]
     if not np.all(np.abs(f) < defaults.CAPTURE_REST_TOL):
         return f"the reference state is not at rest (|f| = {np.max(np.abs(f)):.2g})"
@@ -120,16 +131,16 @@ def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
     P = (P + P.T) / 2
     if not np.all(np.linalg.eigvalsh(P) > 0):
         return "no Lyapunov function of the linearisation was found (ill-conditioned)"
-    return C, Cp, P, decay
+    return Linearised(x, C, Cp, P), decay
 
 
-def _verified_level(model: ODEModel, x, C, Cp, P) -> float | None:
+def _verified_level(model: ODEModel, lin: Linearised) -> float | None:
     """The largest candidate level whose shells all pass `_inward`, or None."""
-    Z1 = _directions(P, defaults.CAPTURE_SAMPLES)
-    extent = np.sqrt(np.diag(np.linalg.inv(P)))  # of {V < 1} along each coordinate
+    Z1 = _directions(lin.P, defaults.CAPTURE_SAMPLES)
+    extent = np.sqrt(np.diag(np.linalg.inv(lin.P)))  # of {V < 1} along each coordinate
     c = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
     for _ in range(defaults.CAPTURE_HALVINGS):
-        if all(_inward(model, x, C, Cp, P, Z1, c * k) for k in defaults.CAPTURE_SHELLS):
+        if all(_inward(model, lin, Z1, c * k) for k in defaults.CAPTURE_SHELLS):
             return c
         c /= 2
     return None
@@ -149,8 +160,8 @@ def region(model: ODEModel, s: Settings, state) -> tuple:
     found = _linearised(model, lay, x)
     if isinstance(found, str):
         return None, {"capture": f"off: {found}"}
-    C, Cp, P, decay = found
-    verified = _verified_level(model, x, C, Cp, P)
+    lin, decay = found
+    verified = _verified_level(model, lin)
     if verified is None:
         return None, {"capture": "off: no region around the reference state was verified"}
     dtype = as_dtype(s.dtype)
@@ -159,7 +170,7 @@ def region(model: ODEModel, s: Settings, state) -> tuple:
         return None, {"capture": "off: the settle test does not pass at the reference state"}
     level = verified / defaults.CAPTURE_MARGIN
     cap = engine_capture.Capture(
-        centre=x.astype(dtype), metric=P.astype(dtype), level=np.asarray(level, dtype),
+        centre=x.astype(dtype), metric=lin.P.astype(dtype), level=np.asarray(level, dtype),
         features=jax.tree.map(np.asarray, features),
     )  # fmt: skip
     about = {

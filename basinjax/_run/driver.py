@@ -46,28 +46,31 @@ def _ceil_div(a: int, b: int) -> int:
     return -(-a // b)
 
 
-def lanes_for(s: Settings, n: int, workers: int, dim: int = 1) -> int:
-    """Lanes of each worker's pool: `s.lanes` (at most `LANE_STATE / dim`, a power of
-    two, for a high-dimensional model), unless a worker has fewer than half that many
-    trials; then an eighth (or a 64th) of it. So the lanes, and with them the compiled
+def lanes_for(s: Settings, n: int, workers: int, dim: int = 1, cpu: bool | None = None) -> int:
+    """Lanes of each worker's pool: `s.lanes` (on a CPU, at most `LANE_STATE / dim`, a
+    power of two, for a high-dimensional model: `cpu` None asks JAX's default
+    backend), unless a worker has fewer than half that many trials; then an eighth
+    (or a 64th) of it. So the lanes, and with them the compiled
     engine, are the same for every n from ~lanes/2 trials a worker up (n >= 512 at the
     defaults on two cores), and small runs (tests, probes) do not integrate hundreds
     of idle lanes; at most three engines per model."""
     per_worker = max(1, -(-n // workers))
-    fits = 1 << max(0, (defaults.LANE_STATE // max(dim, 1)).bit_length() - 1)
-    lanes = min(s.lanes, max(fits, defaults.LANES_MIN))
+    lanes = s.lanes
+    if jax.default_backend() == "cpu" if cpu is None else cpu:  # a cache-sized pool
+        fits = 1 << max(0, (defaults.LANE_STATE // max(dim, 1)).bit_length() - 1)
+        lanes = min(lanes, max(fits, defaults.LANES_MIN))
     for _ in range(2):
         if per_worker < lanes // 2 and lanes // 8 >= 8:
             lanes //= 8
     return lanes
 
 
-def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int) -> Job:
+def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int, cpu=None) -> Job:
     """The run's shapes: lanes (above), queues of equal length (a multiple of the
     lanes, at most `chunk_size`) so that the round robin gives every worker the same
     share (n = 10,000 on two workers once went as 8,192 and 1,808), and queue arrays
     of one length fixed by the settings."""
-    lanes = lanes_for(s, n, workers, model.dim)
+    lanes = lanes_for(s, n, workers, model.dim, cpu)
     per_worker = max(1, -(-n // workers))
     queues = _ceil_div(per_worker, s.chunk_size)  # per worker
     queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes
@@ -103,7 +106,8 @@ def run(
     memory.release_if_needed()  # hundreds of models in one process: before the crash
     model = in_dtype(symmetry.resolve(model), as_dtype(s.dtype))  # before any tracing
     devices = worker_devices(s)
-    job = job_for(model, s, initial, n, len(devices))
+    # A cluster's workers may be GPUs whatever this process runs on: lanes as set.
+    job = job_for(model, s, initial, n, len(devices), cpu=False if client is not None else None)
     if capture is not None:
         job = dataclasses.replace(job, capture=capture)
     # `group` sees batches of 2 x lanes: about what one call finishes (compiled once).
