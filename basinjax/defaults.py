@@ -562,9 +562,10 @@ order 1 to 10, below the relative one."""
 
 CAPTURE = True
 """`single_node_basin_stability` settles trials that enter a verified region around
-the reference state on it (`_engine/capture.py`, `_linear/capture.py`): a power grid's
-trials then finish ~70 time units after the perturbation instead of ~270 (the settle
-test waits until the decay e^(-alpha t / 2) is below `SETTLE_TOL`)."""
+the reference state on it (`_engine/capture.py`, `_linear/capture.py`): the 100-node
+grid's returning trials then finish after 95 blocks on average instead of 266 (2 x 64
+trials, seed 5; the settle test waits until the decay e^(-alpha t / 2) is below
+`SETTLE_TOL`)."""
 
 CAPTURE_EXTENT = 1.5707963267948966  # pi / 2
 """The largest extent of a capture region along any quotient coordinate: half of pi,

@@ -166,7 +166,8 @@ def single_node_basin_stability(
     - `capture`: settle a trial on `state`'s attractor once it is inside a region
         around `state` where the field was checked to point inward (a sublevel set of
         the linearisation's Lyapunov function, `_linear/capture.py`), instead of
-        waiting for the settle test: a power grid's trials finish ~4x sooner. Only
+        waiting for the settle test: a power grid's returning trials finish in about a
+        third of the blocks. Only
         where `state` is a linearly stable fixed point (shift symmetries left out);
         `attrs["capture"]` says whether it was used, and why not; `attrs["captured"]`
         counts the trials it settled.
