@@ -52,7 +52,8 @@ class Representative(NamedTuple):
 
 
 def _row(tree, j: int):
-    return jax.tree.map(lambda a: a[j], tree)
+    """Row j of every leaf, copied (a view would keep the whole batch's arrays alive)."""
+    return jax.tree.map(lambda a: np.array(a[j]), tree)
 
 
 def _take(tree, rows):
@@ -164,12 +165,13 @@ class Collector:
         self._count(lab, status)
         if self.keep:  # where an unresolved trial ended: `_run/proximity` goes on from it
             for j in np.flatnonzero(status == Status.UNRESOLVED):
-                self.unresolved_final[int(idx[j])] = final[j]
+                self.unresolved_final[int(idx[j])] = final[j].copy()  # not a view
         for k in np.unique(lab[lab >= 0]):
             members = np.flatnonzero(lab == k)
             j = members[np.argmin(idx[members])]
             if int(k) not in self.rep or idx[j] < self.rep[int(k)].trial:
-                self.rep[int(k)] = Representative(int(idx[j]), _row(features, j), final[j])
+                rep = Representative(int(idx[j]), _row(features, j), final[j].copy())
+                self.rep[int(k)] = rep
 
     def _count(self, lab, status) -> None:
         settled = status == Status.SETTLED
