@@ -167,10 +167,9 @@ def single_node_basin_stability(
         around `state` where the field was checked to point inward (a sublevel set of
         the linearisation's Lyapunov function, `_linear/capture.py`), instead of
         waiting for the settle test: a power grid's returning trials finish in about a
-        third of the blocks. Only
-        where `state` is a linearly stable fixed point (shift symmetries left out);
-        `attrs["capture"]` says whether it was used, and why not; `attrs["captured"]`
-        counts the trials it settled.
+        third of the blocks. Only where `state` is a linearly stable fixed point
+        (shift symmetries left out); `attrs["capture"]` says whether it was used, and
+        why not; `attrs["captured"]` counts the trials it settled.
     - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`. Unless given here, `max_attractors` is
         `MAX_ATTRACTORS` plus `MAX_ATTRACTORS_PER_NODE` entries per node perturbed
