@@ -42,7 +42,7 @@ def kept(lay: Layout) -> np.ndarray:
 def quotient(lay: Layout, d):
     """Deviations `d` (..., state) from x* in quotient coordinates (..., q): angles
     wrapped, each shift group's members as differences from the member before
-    (`symmetry.chained`), its first member left out. numpy in, numpy out."""
+    (`symmetry.chained`), its first member left out (numpy or traced arrays alike)."""
     z = lay.wrap(symmetry.chained(lay, lay.wrap(d), axis=-1))
     return z[..., kept(lay)]
 

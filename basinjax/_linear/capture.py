@@ -31,13 +31,9 @@ from .._identify import symmetry
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
+from .floquet import field_and_jacobian
 
 _SEED = 20261221  # fixed: the same region for the same model and state
-
-
-@eqx.filter_jit
-def _fields(model: ODEModel, Y):
-    return jax.vmap(lambda y: model.vector_field(0.0, y, model.args))(Y)
 
 
 class Linearised(NamedTuple):
@@ -83,11 +79,6 @@ def _worst_after_ascent(model: ODEModel, lin: Linearised, Z, level):
     return jax.lax.fori_loop(0, defaults.CAPTURE_ASCENT_STEPS, body, start)[1]
 
 
-@eqx.filter_jit
-def _jacobian(model: ODEModel, y):
-    return jax.jacfwd(lambda y: model.vector_field(0.0, y, model.args))(y)
-
-
 def _directions(P: np.ndarray, count: int) -> np.ndarray:
     """(count + 2 q, q) points with V = z' P z = 1: random ones, uniform on the
     ellipsoid's sphere image, and both ends of every axis."""
@@ -115,12 +106,12 @@ def _inward(model: ODEModel, lin: Linearised, Z1, level: float) -> bool:
 
 def _linearised(model: ODEModel, lay: Layout, x: np.ndarray):
     """(`Linearised`, decay rate) at x*, or a string saying why there is no region."""
-    f = np.asarray(_fields(model, jnp.asarray(x[None])))[0]
+    f, J = (np.asarray(a) for a in field_and_jacobian(model, jnp.asarray(x)))
     if not np.all(np.abs(f) < defaults.CAPTURE_REST_TOL):
         return f"the reference state is not at rest (|f| = {np.max(np.abs(f)):.2g})"
     C = engine_capture.basis(lay)
     Cp = np.linalg.pinv(C)
-    A = C @ np.asarray(_jacobian(model, jnp.asarray(x))) @ Cp
+    A = C @ J @ Cp
     decay = -float(np.max(np.linalg.eigvals(A).real))
     if not decay > 0:
         return (

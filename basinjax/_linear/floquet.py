@@ -199,7 +199,8 @@ def _autonomous_residual(model: ODEModel, scaled: ODEModel, z, y_ref, f_ref, shi
 
 
 @eqx.filter_jit  # the model's args are traced: one compilation for all its parameters
-def _field_and_jacobian(model: ODEModel, y):
+def field_and_jacobian(model: ODEModel, y):
+    """f(x) and its Jacobian at one state (autonomous fields: t = 0)."""
     f = lambda y: model.vector_field(0.0, y, model.args)  # noqa: E731
     return f(y), jax.jacfwd(f)(y)
 
@@ -264,7 +265,7 @@ def fixed_point(model: ODEModel, guess, *, settings: Settings | None = None) -> 
         raise ValueError("`fixed_point` is for autonomous models; use `refine_orbit`.")
     guess = check_state(guess, model.dim, "guess")
     s = check_settings_arg(settings) or model.settings or Settings()
-    fun = lambda y: _field_and_jacobian(model, y)  # noqa: E731
+    fun = lambda y: field_and_jacobian(model, y)  # noqa: E731
     y, res, J = _newton(fun, np.asarray(guess, float), s)
     eig = _eigvals(J)
     family = symmetry.family_dimension(symmetry.resolve(model).shifts)

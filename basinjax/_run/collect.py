@@ -43,6 +43,15 @@ class Done:
         return int(np.unpackbits(self.bits, bitorder="little")[: self.n].sum())
 
 
+class _Waiting(NamedTuple):
+    """Finished trials not grouped yet (one call's, numpy)."""
+
+    idx: np.ndarray
+    status: np.ndarray
+    features: Features
+    final: np.ndarray
+
+
 class Representative(NamedTuple):
     """The lowest-index trial found on a table entry: it describes the entry."""
 
@@ -97,7 +106,7 @@ class Collector:
             self.blocks = np.zeros(n, np.int64)
         self.done = Done(n)
         self.captured = 0  # trials settled by a capture region (`_engine/capture`)
-        self._waiting: list = []  # finished trials not grouped yet (`flush`)
+        self._waiting: list[_Waiting] = []  # not grouped yet (`flush`)
         self._n_waiting = 0
         # Counts per table entry, and of trials unresolved / diverged / not in the table.
         self.entry_counts = np.zeros(s.max_attractors, np.int64)
@@ -140,7 +149,7 @@ class Collector:
             self.blocks[idx] = np.asarray(out.blocks)[:c]
         if self.final is not None:  # every trial's last state (`_run/featurize`)
             self.final[idx] = final
-        self._waiting.append((idx, status, features, final))
+        self._waiting.append(_Waiting(idx, status, features, final))
         self._n_waiting += c
         if self._n_waiting >= self.batch:
             self.flush()
@@ -152,8 +161,7 @@ class Collector:
         if not self._waiting:
             return
         parts, self._waiting, self._n_waiting = self._waiting, [], 0
-        idx, status, final = (np.concatenate([p[i] for p in parts]) for i in (0, 1, 3))
-        features = jax.tree.map(lambda *a: np.concatenate(a), *[p[2] for p in parts])
+        idx, status, features, final = jax.tree.map(lambda *a: np.concatenate(a), *parts)
         c = len(idx)
         lab = np.concatenate(
             [self._group(_rows(features, i, i + self.batch), status[i : i + self.batch])

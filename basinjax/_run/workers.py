@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import defaults
 from .._engine import pool as engine
+from .._engine.capture import Capture
 from .._float64 import float64
 from .._model import ODEModel
 from .._settings import EngineSettings
@@ -38,7 +39,7 @@ class Job:
     queue: int
     width: int
     dtype: Any
-    capture: Any = None
+    capture: Capture | None = None
 
 
 def pow2_at_least(n: int) -> int:
