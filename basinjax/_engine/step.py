@@ -152,8 +152,7 @@ def _steps_batch(model: ODEModel, s: Settings, t0, Y, q=_same):
     h = duration / n
     hybrid = model.events is not None
     t_axis = 0 if hybrid or jnp.ndim(t0) else None
-    field = _iteration(model) if model.discrete else model.vector_field
-    vf = jax.vmap(field, in_axes=(t_axis, 1, None), out_axes=1)
+    vf = _batch_field(model, t_axis)
     # Auto: CPU and smooth models. For the bell (hybrid) it measured 14% slower warm,
     # and its compilations longer: the event code calls the vector field in many places.
     auto = False if hybrid else None
@@ -187,6 +186,18 @@ def _steps_batch(model: ODEModel, s: Settings, t0, Y, q=_same):
     last = jnp.full((model.n_events, model.dim, L), jnp.nan, Y.dtype)
     y1, lo, hi, hits, last = jax.lax.fori_loop(0, n, body, (Yt, Yt, Yt, hits, last))
     return y1.T, lo.T, hi.T, hits.astype(Y.dtype).T, jnp.moveaxis(last, -1, 0)
+
+
+def _batch_field(model: ODEModel, t_axis):
+    """The field of a batch (state, lane): the model's own batch field where its vector
+    field has one (`batched`: a network's; faster than `vmap`, the same values), the
+    vector field (or a map's iteration) vmapped over the lanes otherwise."""
+    if model.discrete:
+        return jax.vmap(_iteration(model), in_axes=(t_axis, 1, None), out_axes=1)
+    batched = getattr(model.vector_field, "batched", None)
+    if batched is not None and model.events is None:
+        return batched
+    return jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
 
 
 def _smooth_batch(model: ODEModel, s: Settings, f, t0, Yt, q):

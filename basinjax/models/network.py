@@ -60,6 +60,37 @@ class _Field(eqx.Module):
             out = jax.ops.segment_sum(terms, dst, num_segments=self.size)
         return a["coupling"] * out
 
+    def batched_flow(self, phase, a):
+        """`flow` for phases (node, lane), lanes last: the same sums lane by lane."""
+        if self.src is None:
+            A = a["adjacency"]
+            s, c = jnp.sin(phase), jnp.cos(phase)
+            out = c * (A @ s) - s * (A @ c)
+        else:
+            src, dst = np.asarray(self.src), np.asarray(self.dst)
+            terms = _over_lanes(a["weight"]) * jnp.sin(phase[src] - phase[dst])
+            out = jax.ops.segment_sum(terms, dst, num_segments=self.size)
+        return a["coupling"] * out
+
+    @property
+    def batched(self):
+        """The field of a batch of states (state, lane), lanes last, for the engine's
+        batch loop (`_engine.step`), or None (a user's node function: vmapped there).
+        Written for the batch rather than vmapped: under `vmap` the gathers and sums
+        over the graph ran lane-major and every RK4 stage transposed its slopes back,
+        2.1x slower on a 100-node grid (benchmarks/README.md); the values are the
+        vmapped field's, bit for bit (`tests/test_network.py`)."""
+        return self._batched if self.node in NODES else None
+
+    def _batched(self, t, Y, a):
+        n = self.size
+        col = lambda k: _over_lanes(a[k])  # noqa: E731
+        if self.node == "kuramoto":
+            return col("frequency") + self.batched_flow(Y, a)
+        phi, w = Y[:n], Y[n:]
+        dw = (col("power") - col("damping") * w + self.batched_flow(phi, a)) / col("inertia")
+        return jnp.concatenate([w, dw])
+
     def __call__(self, t, y, a):
         n = self.size
         if self.node == "kuramoto":
@@ -72,6 +103,12 @@ class _Field(eqx.Module):
         p = {k: a[k] for k in self.params}
         out = jax.vmap(self.node, in_axes=(None, 1, 0, 0))(t, x, self.flow(x[0], a), p)
         return out.T.reshape(-1)
+
+
+def _over_lanes(x):
+    """A node parameter (node,) as a column over the lanes (a number as it is)."""
+    x = jnp.asarray(x)
+    return x[:, None] if x.ndim == 1 else x
 
 
 def _as_matrix(adjacency):
