@@ -6,14 +6,17 @@ theta_i) + sin(theta_{i-1} - theta_i) at N = 10, 50, 200 (`bj.models.network`,
 Kuramoto nodes; dense coupling up to 64 nodes, the edge list above), and a 100-node
 swing-equation grid (a ring with 20 chords, alternating P = +-1, K = 8, alpha = 0.1).
 
-- bare: `jax.lax.fori_loop` of RK4 steps on a (state, 512 lanes) array, the field
-  vmapped over lanes, nothing else (no records, no settle test): trajectory-steps/s.
+- bare: `jax.lax.fori_loop` of RK4 steps on a (state, lane) array, as many lanes as
+  the engine's pool (512; 128 at dim 200), the field as the engine's batch loop
+  takes it (a network's batch field), nothing else (no records, no settle test):
+  trajectory-steps/s.
 - engine: `basin_stability(..., linear_stability=False)`, second call (compiled):
   trials/s, and trajectory-steps/s = blocks run x steps a block / wall time; on both
   cores (the default, a lane pool each) and with `workers=1` (one core, as the bare
   loop runs).
-- single node: `single_node_basin_stability` of the grid at 500 trials a node, on a
-  few nodes, the time for all 100 extrapolated from it.
+- single node: `single_node_basin_stability` of the grid at 500 trials a node, on 4
+  nodes (the time for all 100 extrapolated from it), or on all 100 with
+  `python benchmarks/networks.py single100` (writes networks.part.json).
 
 Run from the repository root: `python benchmarks/networks.py` (writes
 benchmarks/networks.json; numbers in benchmarks/README.md).
@@ -31,8 +34,9 @@ import numpy as np
 import basinjax as bj
 from basinjax._engine.rk4 import rk4
 from basinjax._float64 import float64
+from basinjax._run.driver import lanes_for
 
-LANES, STEPS = 512, 200
+STEPS = 200
 OUT = Path(__file__).with_name("networks.json")
 
 
@@ -57,13 +61,18 @@ def grid(N: int = 100) -> bj.ODEModel:
 
 @float64
 def bare_rate(model: bj.ODEModel, dt: float, fast: bool) -> float:
-    """Trajectory-steps/s of a plain RK4 loop of the model's field over 512 lanes, in
-    float64 as the engine runs (outside `float64` the arrays would be float32)."""
-    vf = jax.vmap(model.vector_field, in_axes=(None, 1, None), out_axes=1)
+    """Trajectory-steps/s of a plain RK4 loop of the model's field over as many lanes
+    as the engine's pool runs on this CPU (`driver.lanes_for`), in float64 as the
+    engine runs (outside `float64` the arrays would be float32)."""
+    lanes = lanes_for(bj.Settings(), 10**6, 1, model.dim)
+    # The field as the engine's batch loop takes it: a network's own batch field
+    # (state, lane), which the engine calls instead of vmapping the vector field.
+    vf = model.vector_field.basinjax_batch_field
+    vf = vf or jax.vmap(model.vector_field, in_axes=(None, 1, None), out_axes=1)
     if fast:
         vf = bj.fastmath.vectorized(vf, strict=False)
     f = lambda t, y: vf(t, y, model.args)  # noqa: E731
-    y0 = jnp.asarray(np.random.default_rng(0).uniform(-np.pi, np.pi, (model.dim, LANES)))
+    y0 = jnp.asarray(np.random.default_rng(0).uniform(-np.pi, np.pi, (model.dim, lanes)))
     run = jax.jit(lambda y: jax.lax.fori_loop(0, STEPS, lambda k, y: rk4(f, 0.0, y, dt), y))
     assert run(y0).dtype == jnp.float64
     best = np.inf
@@ -71,7 +80,7 @@ def bare_rate(model: bj.ODEModel, dt: float, fast: bool) -> float:
         t = time.perf_counter()
         run(y0).block_until_ready()
         best = min(best, time.perf_counter() - t)
-    return STEPS * LANES / best
+    return STEPS * lanes / best
 
 
 def engine_rate(model: bj.ODEModel, n: int, **settings) -> dict:
@@ -113,16 +122,21 @@ def single_node(model: bj.ODEModel, nodes: int, n: int = 500) -> dict:
         "wall_s": round(wall, 1),
         "all_100_nodes_s_extrapolated": round(wall * 100 / nodes),
         "mean_basin_stability": round(float(res.basin_stability.mean()), 3),
+        "basin_stability": [round(float(v), 3) for v in res.basin_stability.values],
+        "mean_blocks": round(float(res.blocks.mean()), 1),
+        "captured": int(res.attrs.get("captured", 0)),
+        "attractors": int(res.sizes["attractor"]),
     }
 
 
 def main(only=None):
-    out = {"machine": "2-core AVX-512 VM (CPU)", "lanes": LANES, "models": {}}
+    out = {"machine": "2-core AVX-512 VM (CPU)", "models": {}}
     dt = bj.defaults.DT_AUTONOMOUS
     cases = [(ring(10), 2000), (ring(50), 500), (ring(200), 48), (grid(), 200)]
     for model, n in [c for c in cases if only is None or c[0].name in only]:
         row = {
             "dim": model.dim,
+            "lanes": lanes_for(bj.Settings(), 10**6, 1, model.dim),
             "bare_native_steps_per_s": round(bare_rate(model, dt, False)),
             "bare_fast_steps_per_s": round(bare_rate(model, dt, True)),
             "engine": engine_rate(model, n),
@@ -135,8 +149,9 @@ def main(only=None):
         row["one_worker_over_bare_fast"] = round(row["engine_1_worker"]["steps_per_s"] / bare, 3)
         out["models"][model.name] = row
         print(model.name, json.dumps(row), flush=True)
-    if only is None:
-        out["single_node_grid100"] = single_node(grid(), nodes=4)
+    if only is None or "single100" in only:  # all 100 nodes: `networks.py single100`
+        nodes = 4 if only is None else 100
+        out["single_node_grid100"] = single_node(grid(), nodes=nodes)
         print(json.dumps(out["single_node_grid100"]), flush=True)
     (OUT if only is None else OUT.with_suffix(".part.json")).write_text(
         json.dumps(out, indent=2) + "\n"

@@ -9,6 +9,7 @@ returned when every frequency is below 1e-3 and every phase difference within 1e
 of the synchronous one).
 """
 
+import importlib
 import math
 
 import jax
@@ -23,6 +24,8 @@ import basinjax as bj
 from .helpers import binomial_halfwidth
 
 RNG = np.random.default_rng(24)
+# The module (`bj.models.network` is the builder function of the same name).
+network_module = importlib.import_module("basinjax.models.network")
 
 
 def _random_graph(size, p=0.5):
@@ -105,7 +108,7 @@ def test_kuramoto_a_node_function_and_networkx_give_the_same_field():
 
 def test_the_batch_field_is_the_swing_equation_lane_by_lane_and_the_vmapped_field_bit_for_bit():
     """The engine steps a network through its batch field (state, lane) instead of the
-    vmapped one (2.1x faster on a 100-node grid): the same numbers, to the bit."""
+    vmapped one (~2x faster on a 100-node grid): the same numbers, to the bit."""
     size, lanes = 9, 5
     A = _random_graph(size)
     P, alpha, H = RNG.normal(size=size), RNG.uniform(0.05, 0.3, size), RNG.uniform(0.5, 2, size)
@@ -114,10 +117,10 @@ def test_the_batch_field_is_the_swing_equation_lane_by_lane_and_the_vmapped_fiel
               for s in (False, True)]  # fmt: skip
     models += [bj.models.network(A, "kuramoto", frequency=omega, coupling=1.5, sparse=s)
                for s in (False, True)]  # fmt: skip
-    models.append(models[0].with_args(damping=0.2))  # a number, not one per node
+    models.append(models[1].with_args(damping=0.2))  # a number, not one per node
     for i, m in enumerate(models):
         Y = RNG.uniform(-4, 4, (m.dim, lanes))
-        got = np.asarray(jax.jit(m.vector_field.batched)(0.0, jnp.asarray(Y), m.args))
+        got = np.asarray(jax.jit(m.vector_field.basinjax_batch_field)(0.0, jnp.asarray(Y), m.args))
         vmapped = jax.jit(jax.vmap(m.vector_field, in_axes=(None, 1, None), out_axes=1))
         assert np.array_equal(got, np.asarray(vmapped(0.0, jnp.asarray(Y), m.args)))
         for lane in range(lanes):
@@ -128,17 +131,38 @@ def test_the_batch_field_is_the_swing_equation_lane_by_lane_and_the_vmapped_fiel
                 truth = _dense_swing(y, A, P, 0.2 if i == 4 else alpha, H, 3.0)
             np.testing.assert_allclose(got[:, lane], truth, rtol=1e-12, atol=1e-12)
     own = bj.models.network(A, lambda t, x, flow, p: jnp.stack([x[1], flow]), coords=("phi", "w"))
-    assert own.vector_field.batched is None  # a node function: vmapped by the engine
+    assert own.vector_field.basinjax_batch_field is None  # a node function: vmapped
 
 
-def test_a_run_through_the_batch_field_is_the_vmapped_run_trial_by_trial(monkeypatch):
+class _Vmapped(network_module._Field):
+    """A network field without its batch form: the engine vmaps it (a type of its own,
+    so that nothing compiled for the batch field is reused)."""
+
+    basinjax_batch_field = None
+
+
+def _vmapped(m):
+    f = m.vector_field
+    plain = _Vmapped(f.node, f.size, f.dim, f.src, f.dst, f.params)
+    return bj.ODEModel(plain, m.names, args=m.args, angles=m.angles, name=m.name)
+
+
+def test_a_run_through_the_batch_field_is_the_vmapped_run_trial_by_trial():
+    from basinjax._engine import step
+
     m = bj.models.network(_random_graph(6), power=np.tile([1.0, -1.0], 3), coupling=8.0)
+    plain = _vmapped(m)
+    # The engine's blocks, fast sin/cos and one block count (so one time) per lane.
+    s, k = bj.Settings(fast_math=True), jnp.arange(8, dtype=jnp.int32)
+    Y = jnp.asarray(RNG.uniform(-3, 3, (8, m.dim)))
+    fast = jax.jit(lambda Y: step.integrate_blocks(m, s, k, Y))(Y)
+    slow = jax.jit(lambda Y: step.integrate_blocks(plain, s, k, Y))(Y)
+    for a, b in zip(jax.tree.leaves(fast), jax.tree.leaves(slow), strict=True):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
     ranges = {f"phi{i}": (-np.pi, np.pi) for i in range(6)} | {f"w{i}": 0.0 for i in range(6)}
     ranges["w0"] = (-3.0, 3.0)
     kw = dict(seed=4, keep_trials=True, progress=False, linear_stability=False, recheck=False)
-    fast = bj.basin_stability(m, ranges, 96, **kw)
-    monkeypatch.setattr(type(m.vector_field), "batched", property(lambda self: None))
-    slow = bj.basin_stability(m, ranges, 96, **kw)
+    fast, slow = (bj.basin_stability(x, ranges, 96, **kw) for x in (m, plain))
     assert set(fast.attractor.values) == set(slow.attractor.values)
     for key in ("label", "status", "blocks", "representative", "probability"):
         np.testing.assert_array_equal(fast[key].values, slow[key].values)

@@ -190,13 +190,14 @@ def _steps_batch(model: ODEModel, s: Settings, t0, Y, q=_same):
 
 def _batch_field(model: ODEModel, t_axis):
     """The field of a batch (state, lane): the model's own batch field where its vector
-    field has one (`batched`: a network's; faster than `vmap`, the same values), the
-    vector field (or a map's iteration) vmapped over the lanes otherwise."""
+    field offers one (`basinjax_batch_field`: a network's, `models.network`; faster
+    than `vmap`, the same values), the vector field (or a map's iteration) vmapped over
+    the lanes otherwise."""
     if model.discrete:
         return jax.vmap(_iteration(model), in_axes=(t_axis, 1, None), out_axes=1)
-    batched = getattr(model.vector_field, "batched", None)
-    if batched is not None and model.events is None:
-        return batched
+    own = getattr(model.vector_field, "basinjax_batch_field", None)
+    if own is not None and model.events is None:
+        return own
     return jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
 
 

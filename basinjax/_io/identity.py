@@ -97,6 +97,10 @@ def model_identity(model, dtype) -> dict[str, str]:
         "args": tree_hash(a),
         "code_vector_field": _code_hash(lambda t, y: model.vector_field(t, y, a), t, y),
     }
+    batched = getattr(model.vector_field, "basinjax_batch_field", None)
+    if batched is not None:  # what the engine steps instead of the vmapped field
+        Y = jax.ShapeDtypeStruct((model.dim, 2), dtype)
+        out["code_batch_field"] = _code_hash(lambda t, Y: batched(t, Y, a), t, Y)
     if model.events is not None:
         j = jax.ShapeDtypeStruct((), jnp.int32)
         out["code_events"] = _code_hash(lambda y: model.events(y, a), y)

@@ -49,46 +49,38 @@ class _Field(eqx.Module):
     params: tuple[str, ...] = eqx.field(static=True, default=())  # the user's node args
 
     def flow(self, phase, a):
-        """K sum_j A_ij sin(phase_j - phase_i), for every node i."""
+        """K sum_j A_ij sin(phase_j - phase_i), for every node i: phases (node,), or
+        (node, lane) for a batch, lanes last (the same sums lane by lane)."""
         if self.src is None:
             A = a["adjacency"]
             s, c = jnp.sin(phase), jnp.cos(phase)
             out = c * (A @ s) - s * (A @ c)
         else:
             src, dst = np.asarray(self.src), np.asarray(self.dst)
-            terms = a["weight"] * jnp.sin(phase[src] - phase[dst])
-            out = jax.ops.segment_sum(terms, dst, num_segments=self.size)
-        return a["coupling"] * out
-
-    def batched_flow(self, phase, a):
-        """`flow` for phases (node, lane), lanes last: the same sums lane by lane."""
-        if self.src is None:
-            A = a["adjacency"]
-            s, c = jnp.sin(phase), jnp.cos(phase)
-            out = c * (A @ s) - s * (A @ c)
-        else:
-            src, dst = np.asarray(self.src), np.asarray(self.dst)
-            terms = _over_lanes(a["weight"]) * jnp.sin(phase[src] - phase[dst])
+            weight = _over_lanes(a["weight"]) if phase.ndim == 2 else a["weight"]
+            terms = weight * jnp.sin(phase[src] - phase[dst])
             out = jax.ops.segment_sum(terms, dst, num_segments=self.size)
         return a["coupling"] * out
 
     @property
-    def batched(self):
-        """The field of a batch of states (state, lane), lanes last, for the engine's
-        batch loop (`_engine.step`), or None (a user's node function: vmapped there).
-        Written for the batch rather than vmapped: under `vmap` the gathers and sums
-        over the graph ran lane-major and every RK4 stage transposed its slopes back,
-        2.1x slower on a 100-node grid (benchmarks/README.md); the values are the
-        vmapped field's, bit for bit (`tests/test_network.py`)."""
+    def basinjax_batch_field(self):
+        """The field of a batch of states (state, lane), lanes last, which the engine's
+        batch loop calls (`_engine.step._batch_field`), or None (a user's node
+        function: vmapped there). Written for the batch rather than vmapped: under
+        `vmap` the gathers and sums over the graph ran lane-major and every RK4 stage
+        transposed its slopes back, ~2x slower on a 100-node grid
+        (benchmarks/README.md). On a CPU the values are the vmapped field's, bit for
+        bit (`tests/test_network.py`). Built-in nodes are autonomous: `t` (one per
+        lane) is not used."""
         return self._batched if self.node in NODES else None
 
     def _batched(self, t, Y, a):
         n = self.size
         col = lambda k: _over_lanes(a[k])  # noqa: E731
         if self.node == "kuramoto":
-            return col("frequency") + self.batched_flow(Y, a)
+            return col("frequency") + self.flow(Y, a)
         phi, w = Y[:n], Y[n:]
-        dw = (col("power") - col("damping") * w + self.batched_flow(phi, a)) / col("inertia")
+        dw = (col("power") - col("damping") * w + self.flow(phi, a)) / col("inertia")
         return jnp.concatenate([w, dw])
 
     def __call__(self, t, y, a):
