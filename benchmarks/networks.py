@@ -22,6 +22,7 @@ Run from the repository root: `python benchmarks/networks.py` (writes
 benchmarks/networks.json; numbers in benchmarks/README.md).
 """
 
+import functools as ft
 import json
 import sys
 import time
@@ -32,8 +33,10 @@ import jax.numpy as jnp
 import numpy as np
 
 import basinjax as bj
+from basinjax._engine import pool as engine
 from basinjax._engine.rk4 import rk4
 from basinjax._float64 import float64
+from basinjax._identify import symmetry
 from basinjax._run.driver import lanes_for
 
 STEPS = 200
@@ -81,6 +84,30 @@ def bare_rate(model: bj.ODEModel, dt: float, fast: bool) -> float:
         run(y0).block_until_ready()
         best = min(best, time.perf_counter() - t)
     return STEPS * lanes / best
+
+
+@float64
+def pool_rate(model: bj.ODEModel) -> float:
+    """Trajectory-steps/s of the engine's lane pool alone (`run_queue`, as many lanes as
+    the engine runs here, a queue long enough to keep them all busy, calls of 64
+    blocks, best of three after a first), on the calling thread: per step what the bare
+    loop is compared with, without the run's tail, description or post-passes."""
+    model = symmetry.resolve(model)  # as the engine gets it: its shifts detected
+    s = (model.settings or bj.Settings()).engine
+    lanes, steps = lanes_for(bj.Settings(), 10**6, 1, model.dim), round(s.sample_dt / s.dt)
+    rng = np.random.default_rng(0)
+    y0 = rng.uniform(-np.pi, np.pi, (16 * lanes, model.dim))
+    queue = engine.Queue(np.arange(len(y0), dtype=np.int32), y0, np.int32(len(y0)))
+    state = engine.empty_pool(model, s, lanes, np.float64)
+    call = ft.partial(engine.run_queue, model, s, flush=np.bool_(False), budget=np.int32(64))
+    state, qpos, out = call(state, queue, qpos=np.int32(0))
+    best = np.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        state, qpos, out = call(state, queue, qpos=np.int32(qpos))
+        jax.block_until_ready(out)
+        best = min(best, time.perf_counter() - t)
+    return 64 * steps * lanes / best
 
 
 def engine_rate(model: bj.ODEModel, n: int, **settings) -> dict:
@@ -139,6 +166,7 @@ def main(only=None):
             "lanes": lanes_for(bj.Settings(), 10**6, 1, model.dim),
             "bare_native_steps_per_s": round(bare_rate(model, dt, False)),
             "bare_fast_steps_per_s": round(bare_rate(model, dt, True)),
+            "pool_steps_per_s": round(pool_rate(model)),
             "engine": engine_rate(model, n),
             "engine_1_worker": engine_rate(model, n, workers=1),
         }
@@ -147,6 +175,7 @@ def main(only=None):
         bare = row["bare_fast_steps_per_s"]
         row["engine_over_bare_fast"] = round(row["engine"]["steps_per_s"] / bare, 3)
         row["one_worker_over_bare_fast"] = round(row["engine_1_worker"]["steps_per_s"] / bare, 3)
+        row["pool_over_bare_fast"] = round(row["pool_steps_per_s"] / bare, 3)
         out["models"][model.name] = row
         print(model.name, json.dumps(row), flush=True)
     if only is None or "single100" in only:  # all 100 nodes: `networks.py single100`
