@@ -16,7 +16,11 @@ swing-equation grid (a ring with 20 chords, alternating P = +-1, K = 8, alpha = 
   loop runs).
 - single node: `single_node_basin_stability` of the grid at 500 trials a node, on 4
   nodes (the time for all 100 extrapolated from it), or on all 100 with
-  `python benchmarks/networks.py single100` (writes networks.part.json).
+  `python benchmarks/networks.py single100`.
+- pool: the engine's lane pool alone (`run_queue` on one thread, a queue that keeps
+  every lane busy): the per-step figure to set against the bare loop.
+
+Every run merges what it measured into networks.json.
 
 Run from the repository root: `python benchmarks/networks.py` (writes
 benchmarks/networks.json; numbers in benchmarks/README.md).
@@ -70,7 +74,7 @@ def bare_rate(model: bj.ODEModel, dt: float, fast: bool) -> float:
     lanes = lanes_for(bj.Settings(), 10**6, 1, model.dim)
     # The field as the engine's batch loop takes it: a network's own batch field
     # (state, lane), which the engine calls instead of vmapping the vector field.
-    vf = model.vector_field.basinjax_batch_field
+    vf = getattr(model.vector_field, "basinjax_batch_field", None)
     vf = vf or jax.vmap(model.vector_field, in_axes=(None, 1, None), out_axes=1)
     if fast:
         vf = bj.fastmath.vectorized(vf, strict=False)
@@ -107,6 +111,8 @@ def pool_rate(model: bj.ODEModel) -> float:
         state, qpos, out = call(state, queue, qpos=np.int32(qpos))
         jax.block_until_ready(out)
         best = min(best, time.perf_counter() - t)
+    # A call ends early once the queue is taken: then it ran fewer than 64 blocks.
+    assert int(qpos) < len(y0), "the queue ran out: lengthen it"
     return 64 * steps * lanes / best
 
 
@@ -157,7 +163,11 @@ def single_node(model: bj.ODEModel, nodes: int, n: int = 500) -> dict:
 
 
 def main(only=None):
-    out = {"machine": "2-core AVX-512 VM (CPU)", "models": {}}
+    """Measure, and merge what was measured into networks.json (the keys not measured
+    this time, earlier single-node runs among them, stay as they were)."""
+    out = json.loads(OUT.read_text()) if OUT.exists() else {}
+    out |= {"machine": "2-core AVX-512 VM (CPU)"}
+    out.setdefault("models", {})
     dt = bj.defaults.DT_AUTONOMOUS
     cases = [(ring(10), 2000), (ring(50), 500), (ring(200), 48), (grid(), 200)]
     for model, n in [c for c in cases if only is None or c[0].name in only]:
@@ -179,12 +189,10 @@ def main(only=None):
         out["models"][model.name] = row
         print(model.name, json.dumps(row), flush=True)
     if only is None or "single100" in only:  # all 100 nodes: `networks.py single100`
-        nodes = 4 if only is None else 100
-        out["single_node_grid100"] = single_node(grid(), nodes=nodes)
-        print(json.dumps(out["single_node_grid100"]), flush=True)
-    (OUT if only is None else OUT.with_suffix(".part.json")).write_text(
-        json.dumps(out, indent=2) + "\n"
-    )
+        key = "single_node_grid100" if only is None else "single_node_grid100_all_nodes"
+        out[key] = single_node(grid(), nodes=4 if only is None else 100)
+        print(json.dumps(out[key]), flush=True)
+    OUT.write_text(json.dumps(out, indent=2) + "\n")
 
 
 if __name__ == "__main__":

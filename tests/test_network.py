@@ -150,15 +150,18 @@ def _vmapped(m):
 def test_a_run_through_the_batch_field_is_the_vmapped_run_trial_by_trial():
     from basinjax._engine import step
 
-    m = bj.models.network(_random_graph(6), power=np.tile([1.0, -1.0], 3), coupling=8.0)
+    A = _random_graph(6)
+    m = bj.models.network(A, power=np.tile([1.0, -1.0], 3), coupling=8.0)
     plain = _vmapped(m)
-    # The engine's blocks, fast sin/cos and one block count (so one time) per lane.
+    # The engine's blocks, fast sin/cos and one block count (so one time) per lane;
+    # the dense coupling and the edge list.
     s, k = bj.Settings(fast_math=True), jnp.arange(8, dtype=jnp.int32)
     Y = jnp.asarray(RNG.uniform(-3, 3, (8, m.dim)))
-    fast = jax.jit(lambda Y: step.integrate_blocks(m, s, k, Y))(Y)
-    slow = jax.jit(lambda Y: step.integrate_blocks(plain, s, k, Y))(Y)
-    for a, b in zip(jax.tree.leaves(fast), jax.tree.leaves(slow), strict=True):
-        assert np.array_equal(np.asarray(a), np.asarray(b))
+    for net in (m, bj.models.network(A, power=np.tile([1.0, -1.0], 3), coupling=8.0, sparse=True)):
+        fast = jax.jit(lambda Y, net=net: step.integrate_blocks(net, s, k, Y))(Y)
+        slow = jax.jit(lambda Y, net=net: step.integrate_blocks(_vmapped(net), s, k, Y))(Y)
+        for a, b in zip(jax.tree.leaves(fast), jax.tree.leaves(slow), strict=True):
+            assert np.array_equal(np.asarray(a), np.asarray(b))
     ranges = {f"phi{i}": (-np.pi, np.pi) for i in range(6)} | {f"w{i}": 0.0 for i in range(6)}
     ranges["w0"] = (-3.0, 3.0)
     kw = dict(seed=4, keep_trials=True, progress=False, linear_stability=False, recheck=False)

@@ -68,7 +68,7 @@ class _Field(eqx.Module):
         batch loop calls (`_engine.step._batch_field`), or None (a user's node
         function: vmapped there). Written for the batch rather than vmapped: under
         `vmap` the gathers and sums over the graph ran lane-major and every RK4 stage
-        transposed its slopes back, ~2x slower on a 100-node grid
+        transposed its slopes back, 1.7-1.9x slower on a 100-node grid
         (benchmarks/README.md). On a CPU the values are the vmapped field's, bit for
         bit (`tests/test_network.py`). Built-in nodes are autonomous: `t` (one per
         lane) is not used."""
