@@ -264,6 +264,16 @@ class ODEModel(eqx.Module):
         check_vector_field_output(out, self.dim, self.name)
 
 
+def batch_field(model) -> Callable | None:
+    """The model's own field of a batch of states (state, lane), lanes last, where its
+    vector field offers one (`basinjax_batch_field`: a network's, `models.network`) and
+    the model has no events; None otherwise. The engine steps it instead of the vmapped
+    vector field, and a store's model identity hashes it (one rule for both)."""
+    if model.discrete or model.events is not None:
+        return None
+    return getattr(model.vector_field, "basinjax_batch_field", None)
+
+
 def _symmetry_spec(symmetry, names, angles):
     """(`symmetry` as given, its groups as indices or None for "auto")."""
     if isinstance(symmetry, str):

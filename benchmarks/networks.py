@@ -41,6 +41,7 @@ from basinjax._engine import pool as engine
 from basinjax._engine.rk4 import rk4
 from basinjax._float64 import float64
 from basinjax._identify import symmetry
+from basinjax._model import batch_field
 from basinjax._run.driver import lanes_for
 
 STEPS = 200
@@ -74,7 +75,7 @@ def bare_rate(model: bj.ODEModel, dt: float, fast: bool) -> float:
     lanes = lanes_for(bj.Settings(), 10**6, 1, model.dim)
     # The field as the engine's batch loop takes it: a network's own batch field
     # (state, lane), which the engine calls instead of vmapping the vector field.
-    vf = getattr(model.vector_field, "basinjax_batch_field", None)
+    vf = batch_field(model)
     vf = vf or jax.vmap(model.vector_field, in_axes=(None, 1, None), out_axes=1)
     if fast:
         vf = bj.fastmath.vectorized(vf, strict=False)

@@ -20,7 +20,7 @@ from jaxtyping import Array
 from .. import defaults
 from .._identify import symmetry
 from .._identify.record import BlockRecord, Layout
-from .._model import ODEModel
+from .._model import ODEModel, batch_field
 from .._settings import Settings
 from .._validate import unset_root_tolerances
 from . import fastmath
@@ -195,10 +195,8 @@ def _batch_field(model: ODEModel, t_axis):
     the lanes otherwise."""
     if model.discrete:
         return jax.vmap(_iteration(model), in_axes=(t_axis, 1, None), out_axes=1)
-    own = getattr(model.vector_field, "basinjax_batch_field", None)
-    if own is not None and model.events is None:
-        return own
-    return jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
+    own = batch_field(model)
+    return own or jax.vmap(model.vector_field, in_axes=(t_axis, 1, None), out_axes=1)
 
 
 def _smooth_batch(model: ODEModel, s: Settings, f, t0, Yt, q):

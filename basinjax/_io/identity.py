@@ -18,6 +18,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._model import batch_field
+
 # Object addresses can appear in printed jaxprs (e.g. a custom_jvp rule's repr) and
 # differ between processes: they carry no meaning for the computation.
 _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
@@ -97,7 +99,7 @@ def model_identity(model, dtype) -> dict[str, str]:
         "args": tree_hash(a),
         "code_vector_field": _code_hash(lambda t, y: model.vector_field(t, y, a), t, y),
     }
-    batched = getattr(model.vector_field, "basinjax_batch_field", None)
+    batched = batch_field(model)
     if batched is not None:  # what the engine steps instead of the vmapped field
         Y = jax.ShapeDtypeStruct((model.dim, 2), dtype)
         out["code_batch_field"] = _code_hash(lambda t, Y: batched(t, Y, a), t, Y)
