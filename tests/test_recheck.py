@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import pytest
 
 import basinjax as bj
+from basinjax._run import probes
 
 from .systems import LORENZ_RANGES, lorenz
 
@@ -82,3 +83,35 @@ def test_chaos_that_a_finer_step_removes_is_flagged_and_the_checked_hint_works()
         cycle = [a for a, k in kinds.items() if k == "limit_cycle"]
         assert len(cycle) == 1 and float(fixed.probability.sel(attractor=cycle[0])) >= 0.95
         assert "chaotic" not in kinds.values()
+
+
+def _lorenz_pair(t, u, a):
+    # Lorenz with r = 23.5 + c, c settling on 0 (below the crisis at r ~ 24.06: a
+    # chaotic saddle) or on 1 (r = 24.5, above it: a chaotic attractor), by the sign
+    # of c0 - 1/2. One run, two chaotic entries whose fates differ.
+    x, y, z, c = u
+    r = 23.5 + c
+    dc = -20 * c * (c - 0.5) * (c - 1)
+    return jnp.stack([10 * (y - x), x * (r - z) - y, x * y - 8 / 3 * z, dc])
+
+
+def test_the_probes_of_several_entries_run_together_and_each_keeps_its_own_verdict(
+    monkeypatch,
+):
+    sizes, run = [], probes.run
+    monkeypatch.setattr(probes, "run", lambda m, s, y0: sizes.append(len(y0)) or run(m, s, y0))
+    settings = bj.Settings(dt=0.01, sample_dt=0.5)
+    model = bj.ODEModel(_lorenz_pair, ("x", "y", "z", "c"), name="lorenz pair", settings=settings)
+    ranges = LORENZ_RANGES | {"c": (0.0, 1.0)}
+    with pytest.warns(RuntimeWarning, match="chaotic transient"):
+        res = bj.basin_stability(model, ranges, 200, seed=1, progress=False)
+    irregular = [a for a, k in zip(res.attractor.values, res.kind.values, strict=True)
+                 if k in ("chaotic", "transient")]  # fmt: skip
+    side = {round(float(res.representative.sel(attractor=a, state="c"))): a for a in irregular}
+    assert sorted(side) == [0, 1], side
+    assert str(res.kind.sel(attractor=side[0]).values) == "transient"  # r = 23.5
+    assert str(res.kind.sel(attractor=side[1]).values) == "chaotic"  # r = 24.5
+    assert float(res.escape_time_min.sel(attractor=side[1])) > 1000
+    # One probe run per setting tried (the finer step, 4x and 16x longer), each holding
+    # every entry still checked: one run per entry would take at least four.
+    assert 2 <= len(sizes) <= 3 and sizes[0] == sizes[1] > 32, sizes

@@ -3,6 +3,7 @@ proximity check what they are about to say (`diagnose`, `recheck`, `proximity`).
 
 import numpy as np
 
+from .. import defaults
 from .._identify.attractor import Kind
 from .._identify.outcome import Outcome
 from .._model import ODEModel
@@ -24,8 +25,12 @@ def finer(model: ODEModel, s: Settings) -> tuple[str, object, Settings]:
 
 
 def run(model: ODEModel, s: Settings, y0: np.ndarray) -> Outcome:
-    """The trials from the states `y0`, on one worker, without the linear analysis."""
-    probe = s.replace(linear_stability=False, workers=1)
+    """The trials from the states `y0`, without the linear analysis: on one worker up
+    to `PROBE_TRIALS` of them (one entry's probes: a second worker would compile a
+    second lane count and wait for the first's), on the run's workers for more (the
+    probes of several entries, run together)."""
+    workers = 1 if len(y0) <= defaults.PROBE_TRIALS else s.workers
+    probe = s.replace(linear_stability=False, workers=workers)
     y0 = np.ascontiguousarray(y0)
     return driver.run(model, probe, lambda idx: y0[idx], len(y0), progress=False)
 
@@ -42,6 +47,8 @@ def settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
     return int(np.sum(out.status == Status.SETTLED)) + out.overflow
 
 
-def regular_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
-    """Trials of `y0` that settle on a regular attractor."""
-    return int(on_regular(run(model, s, y0)).sum())
+def regular_counts(model: ODEModel, s: Settings, y0s: list[np.ndarray]) -> list[int]:
+    """Trials of each set in `y0s` that settle on a regular attractor, all in one run."""
+    regular = on_regular(run(model, s, np.concatenate(y0s)))
+    ends = np.cumsum([len(y0) for y0 in y0s])
+    return [int(part.sum()) for part in np.split(regular, ends[:-1])]

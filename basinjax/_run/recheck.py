@@ -31,6 +31,8 @@ too, and the hint names it only if it puts them on a regular attractor (with
 checked (their verdicts are then the run's alone).
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .. import defaults
@@ -44,35 +46,41 @@ from .._status import Status
 from . import probes
 
 
+class _Check(NamedTuple):
+    """One entry to check: its index, its probes' initial states and the blocks at
+    which the run judged each on the entry, and its share of the run's trials."""
+
+    k: int
+    y0: np.ndarray
+    judged: np.ndarray
+    share: float
+
+
 def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome, list[str]]:
-    """`out` with its irregular entries checked (see the module), and the hints."""
+    """`out` with its irregular entries checked (see the module), and the hints.
+
+    The entries' probes run together, one run for each setting tried (the finer step,
+    then each longer observation): the same trials as one run per entry, in full lane
+    pools on all workers (a 100-node grid's single-node run had dozens of entries)."""
     if out.status is None:
         return out, []
-    descs, hints = list(out.descs), []
-    for k, d in enumerate(out.descs):
-        if d is None:
-            continue
-        members = np.flatnonzero((out.label == k) & (out.status == Status.SETTLED))
-        chosen = members[: defaults.PROBE_TRIALS]
-        y0 = out.initial[chosen]
-        if d.kind == Kind.IRREGULAR and d.kind_note and s.diagnose:
-            if len(members) > defaults.FAILED_SHARE * n:
-                hints.append(_impossible(model, s, out.names[k], d, len(members) / n, y0))
-            continue
-        irregular = d.kind in (Kind.CHAOTIC, Kind.QUASIPERIODIC)
-        # Observed as irregular motion but called regular by the representative's
-        # exponents (a saddle's representative that escaped while they were measured).
-        observed = d.std is not None and d.kind != Kind.QUASIPERIODIC
-        if not (irregular or observed) or not s.recheck or len(y0) < 2:
-            continue
-        hint = None
-        if irregular and not model.discrete:  # a map has no step to refine
-            d, hint = _step(model, s, out.names[k], d, y0)
-        if hint is None and (d.kind == Kind.CHAOTIC or observed):
-            d, hint = _longer(model, s, out.names[k], d, y0, out.blocks[chosen])
-        descs[k] = d
-        # The entry says what the check found; the hint (a warning) only where it matters.
-        hints += [hint] if hint and len(members) > defaults.FAILED_SHARE * n else []
+    impossible, finer, rest = _checks(model, s, out, n)
+    descs, hints = list(out.descs), {}
+    if impossible or finer:
+        setting, value, fine = probes.finer(model, s)
+        counts = probes.regular_counts(model, fine, [c.y0 for c in impossible + finer])
+        notes = [_impossible] * len(impossible) + [_step] * len(finer)
+        for note, c, regular in zip(notes, impossible + finer, counts, strict=True):
+            descs[c.k], hints[c.k] = note(out.names[c.k], descs[c.k], c, regular, setting, value)
+    longer = [
+        c for c in sorted(rest + finer, key=lambda c: c.k)
+        if hints.get(c.k) is None and (descs[c.k].kind == Kind.CHAOTIC or _observed(descs[c.k]))
+    ]  # fmt: skip
+    for c, (d, hint) in zip(longer, _longer(model, s, out.names, descs, longer), strict=True):
+        descs[c.k], hints[c.k] = d, hint
+    # The entry says what the check found; the hint (a warning) only where it matters.
+    shares = {c.k: c.share for c in impossible + finer + rest}
+    hints = [hints[k] for k in sorted(hints) if hints[k] and shares[k] > defaults.FAILED_SHARE]
     changed = any(a is not None and a.kind != b.kind for a, b in zip(descs, out.descs, strict=True))
     out.descs = descs
     if not changed:
@@ -84,6 +92,34 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
     renamed = [next((after[o] + h[len(o) :] for o in after if h[len(o) : len(o) + 1] in " :"
                      and h.startswith(o)), h) for h in hints]  # fmt: skip
     return out, renamed
+
+
+def _observed(d: Attractor) -> bool:
+    """Observed as irregular motion but called regular by the representative's
+    exponents (a saddle's representative that escaped while they were measured)."""
+    return d.std is not None and d.kind != Kind.QUASIPERIODIC
+
+
+def _checks(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[list, list, list]:
+    """The entries to check, as three lists of `_Check`: kinds impossible for the model
+    (with `diagnose`, on more than `FAILED_SHARE` of the trials), irregular kinds (the
+    finer step first; not for a map, which has no step), and the rest to observe
+    longer only."""
+    impossible, finer, rest = [], [], []
+    for k, d in enumerate(out.descs):
+        if d is None:
+            continue
+        members = np.flatnonzero((out.label == k) & (out.status == Status.SETTLED))
+        chosen = members[: defaults.PROBE_TRIALS]
+        c = _Check(k, out.initial[chosen], out.blocks[chosen], len(members) / n)
+        if d.kind == Kind.IRREGULAR and d.kind_note and s.diagnose:
+            impossible += [c] if c.share > defaults.FAILED_SHARE else []
+            continue
+        irregular = d.kind in (Kind.CHAOTIC, Kind.QUASIPERIODIC)
+        if not (irregular or _observed(d)) or not s.recheck or len(chosen) < 2:
+            continue
+        (finer if irregular and not model.discrete else rest).append(c)
+    return impossible, finer, rest
 
 
 def _renamed(model: ODEModel, out: Outcome) -> Outcome:
@@ -103,24 +139,25 @@ def _renamed(model: ODEModel, out: Outcome) -> Outcome:
     return out
 
 
-def _impossible(model, s, name: str, d: Attractor, share: float, y0) -> str:
+def _impossible(name: str, d: Attractor, c: _Check, fixed: int, setting, value):
     """The hint for trials on an entry whose kind is impossible for the model (its
-    `kind_note`, from `_linear.kinds`), once a 4x finer step has been tried on them."""
-    setting, value, finer = probes.finer(model, s)
-    fixed, m = probes.regular_count(model, finer, y0), len(y0)
+    `kind_note`, from `_linear.kinds`), once a 4x finer step has been tried on them:
+    `fixed` of them then settled on a regular attractor."""
+    m = len(c.y0)
     head = (
-        f"{share:.0%} of trials are on {name}, reported irregular: {d.kind_note}. Of {m} of "
-        f"them run again with a 4x finer step ({setting}={value:g}), {fixed} settle on a "
+        f"{c.share:.0%} of trials are on {name}, reported irregular: {d.kind_note}. Of {m} "
+        f"of them run again with a 4x finer step ({setting}={value:g}), {fixed} settle on a "
         "regular attractor."
     )
     if fixed >= m / 2:
-        return head + f" The step is too coarse for this vector field: pass {setting}={value:g}."
-    return head + " A finer step does not settle them either; see docs/limitations.md."
+        return d, head + f" The step is too coarse for this vector field: pass {setting}={value:g}."
+    return d, head + " A finer step does not settle them either; see docs/limitations.md."
 
 
-def _step(model, s, name: str, d: Attractor, y0) -> tuple[Attractor, str | None]:
-    setting, value, finer = probes.finer(model, s)
-    regular, m = probes.regular_count(model, finer, y0), len(y0)
+def _step(name: str, d: Attractor, c: _Check, regular: int, setting, value):
+    """(entry, hint) once `regular` of its probes settled on a regular attractor at a
+    4x finer step: a step artefact where at least half did."""
+    m = len(c.y0)
     if regular < m / 2:
         return d, None
     note = (
@@ -134,29 +171,52 @@ def _step(model, s, name: str, d: Attractor, y0) -> tuple[Attractor, str | None]
     return d.replace(kind=Kind.IRREGULAR, kind_note=note), hint
 
 
-def _longer(model, s, name: str, d: Attractor, y0, judged) -> tuple[Attractor, str | None]:
-    # An entry its exponents called regular is left only for another kind of attractor.
-    regular = None if d.kind in (Kind.CHAOTIC, Kind.IRREGULAR) else str(d.kind)
-    """Observed `LONGER[0]` times longer; where trials leave, longer still, to find an
-    observation that ends most of them (the one the hint names). `judged`: the block
-    at which each probe was judged on the set in the run: it stayed at least that
-    long, and the lifetime is counted from there (an exponential escape is memoryless:
-    the time it stays on from any moment has the same mean)."""
-    m, block = len(y0), block_steps(model, s).duration
+def _longer(model, s, names, descs, checks: list[_Check]) -> list[tuple[Attractor, str | None]]:
+    """(entry, hint) of each check, observed `LONGER[0]` times longer; where trials
+    leave, longer still, to find an observation that ends most of them (the one the
+    hint names). A check's `judged`: the block at which each probe was judged on the
+    set in the run: it stayed at least that long, and the lifetime is counted from
+    there (an exponential escape is memoryless: the time it stays on from any moment
+    has the same mean). The checks still open run together at each observation."""
+    block = block_steps(model, s).duration
+    done: dict[int, tuple] = {}
+    found: dict[int, tuple] = {}
+    active = list(range(len(checks)))
     for times in LONGER:
+        if not active:
+            break
         after = times * s.observe_after
-        left, blocks = _leave(model, s, y0, after, regular)
-        k = int(left.sum())
-        if k < defaults.TRANSIENT_ESCAPES:
-            if times == LONGER[0] and k == 0:  # none left: how long it would take, at least
-                stayed = float(np.sum(np.maximum(blocks - judged, 0)) * block)
-                return d.replace(escape_time_min=stayed / np.log(20)), None
-            if times == LONGER[0]:  # one left: neither an attractor checked nor a transient
-                return d, None
-            break
-        found = (after, k, *_lifetime(left, blocks, judged, after + s.observe_blocks, block))
-        if k >= m / 2:
-            break
+        # An entry its exponents called regular is left only for another kind.
+        kinds = [_regular_kind(descs[checks[i].k]) for i in active]
+        left_blocks = _leave(model, s, [checks[i].y0 for i in active], after, kinds)
+        still = []
+        for i, (left, blocks) in zip(active, left_blocks, strict=True):
+            c, d, k = checks[i], descs[checks[i].k], int(left.sum())
+            if k < defaults.TRANSIENT_ESCAPES:
+                if times == LONGER[0] and k == 0:  # none left: how long it would take, at least
+                    stayed = float(np.sum(np.maximum(blocks - c.judged, 0)) * block)
+                    done[i] = d.replace(escape_time_min=stayed / np.log(20)), None
+                elif times == LONGER[0]:  # one left: neither an attractor checked nor a transient
+                    done[i] = d, None
+                continue
+            end = after + s.observe_blocks
+            found[i] = (after, k, *_lifetime(left, blocks, c.judged, end, block))
+            if k < len(c.y0) / 2:
+                still.append(i)
+        active = still
+    for i in found.keys() - done.keys():
+        done[i] = _transient(names[checks[i].k], descs[checks[i].k], s, len(checks[i].y0), found[i])
+    return [done[i] for i in range(len(checks))]
+
+
+def _regular_kind(d: Attractor) -> str | None:
+    return None if d.kind in (Kind.CHAOTIC, Kind.IRREGULAR) else str(d.kind)
+
+
+def _transient(name: str, d: Attractor, s: Settings, m: int, found) -> tuple[Attractor, str]:
+    """(entry, hint) of a chaotic transient: `found` = (observe_after, probes that left,
+    mean escape time, its standard error) at the longest observation that saw some
+    leave."""
     after, k, tau, se = found
     note = (
         f"a chaotic transient, not an attractor: observed {after // s.observe_after}x longer "
@@ -193,18 +253,22 @@ LONGER = (4, 16)
 16x where some left at 4x (a transient; to find an observation that ends most)."""
 
 
-def _leave(model, s, y0, after: int, kind=None):
-    """(left, blocks): which probes settle on a regular attractor when observation
-    starts after `after` blocks (one of another kind than `kind`, where given: an entry
-    whose exponents called it regular is not left by trials that settle on its kind),
-    and the blocks each ran."""
+def _leave(model, s, y0s: list, after: int, kinds: list) -> list[tuple]:
+    """(left, blocks) of each probe set in `y0s`, run together: which probes settle on a
+    regular attractor when observation starts after `after` blocks (one of another kind
+    than the set's `kinds` entry, where not None: an entry whose exponents called it
+    regular is not left by trials that settle on its kind), and the blocks each ran."""
     longer = s.replace(
         observe_after=after, max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window)
     )
-    probe = probes.run(model, longer, y0)
+    probe = probes.run(model, longer, np.concatenate(y0s))
     left = probes.on_regular(probe)
-    if kind is not None:
-        kinds = [str(d["kind"]) if d is not None else "" for d in probe.descs]
-        to = np.array(kinds, dtype=object)[probe.label]
-        left = left & (to != kind)
-    return left, probe.blocks
+    to = np.array([str(d["kind"]) if d is not None else "" for d in probe.descs], object)
+    to = to[probe.label]
+    out, start = [], 0
+    for y0, kind in zip(y0s, kinds, strict=True):
+        part = slice(start, start + len(y0))
+        start = part.stop
+        away = left[part] & (to[part] != kind) if kind is not None else left[part]
+        out.append((away, probe.blocks[part]))
+    return out
