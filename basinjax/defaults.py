@@ -591,6 +591,18 @@ boundary, it does not prove it, so a trial is captured only well inside. It cost
 ln(10) / (V's decay rate, twice the slowest eigenvalue's): ~23 time units of a power
 grid with damping 0.1."""
 
+ENERGY_CAPTURE_MARGIN = 2.0
+"""A swing network's energy region (`_linear/energy.py`) is proved, not sampled: its
+barrier is a lower bound on the energy wherever the exact flow would leave. The level
+used is U* + barrier / this, for the RK4 trajectory, which follows the exact one only
+to its step's error (a margin chosen, not derived). At 2, on the 100-node grid (node
+7, 200 trials, single-node defaults) the returning trials finished in 48 blocks on
+average, against 96 with the quadratic region alone."""
+
+ENERGY_GAMMAS = 512
+"""Bounds on the edge differences tried, evenly between the largest one of the
+reference state and pi/2, for the energy region's barrier (the largest is kept)."""
+
 CAPTURE_HALVINGS = 40
 """Candidate levels tried, each half the one before, from the one `CAPTURE_EXTENT`
 allows; past that (2^-40 of it) no region is used."""

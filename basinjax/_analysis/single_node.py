@@ -169,7 +169,10 @@ def single_node_basin_stability(
         waiting for the settle test: a power grid's returning trials finish in about a
         third of the blocks. Only where `state` is a linearly stable fixed point
         (shift symmetries left out); `attrs["capture"]` says whether it was used, and
-        why not; `attrs["captured"]` counts the trials it settled.
+        why not; `attrs["captured"]` counts the trials it settled. A swing network
+        also gets the region its energy function proves (`_linear/energy.py`,
+        `attrs["capture_energy"]`): on the 100-node test grid its returning trials
+        finished in half the blocks again.
     - `progress`: a progress bar.
     - `**settings`: as for `basin_stability`. Unless given here, `max_attractors` is
         `MAX_ATTRACTORS` plus `MAX_ATTRACTORS_PER_NODE` entries per node perturbed

@@ -10,16 +10,38 @@ coordinates `quotient` (shift symmetries quotiented out), on whose boundary the
 field itself was checked to point inward: a trial inside it stays inside and
 converges to x*. It is tested on judged blocks only, like the settle test, so a
 trial's result still depends on its initial state alone.
+
+A swing network has a second, much larger region (`Energy`, `_linear/energy.py`):
+where its energy function is below a barrier that no trajectory can cross, proved
+rather than sampled. A trial is captured when it is in either.
 """
 
 from typing import NamedTuple
 
 import jax.numpy as jnp
 import numpy as np
-from jaxtyping import Array, Bool, Float
+from jaxtyping import Array, Bool, Float, Int
 
 from .._identify import symmetry
 from .._identify.record import Features, Layout
+
+
+class Energy(NamedTuple):
+    """A swing network's energy region (`_linear/energy.py`): the states whose edge
+    differences (wrapped) are all within `gamma`, wind around no cycle, and whose
+    energy E = sum H w^2 / 2 - sum_e drive_e d_e - sum_e weight_e cos d_e is below
+    `level`."""
+
+    phase: Int[Array, " node"]  # the state's coordinates of the phases
+    speed: Int[Array, " node"]  # and of the frequencies
+    src: Int[Array, " edge"]  # each undirected edge once: d_e = phi[src] - phi[dst]
+    dst: Int[Array, " edge"]
+    weight: Float[Array, " edge"]  # K A_ij
+    drive: Float[Array, " edge"]  # c with B c = P: sum_i P_i phi_i = sum_e c_e d_e
+    inertia: Float[Array, " node"]
+    cycles: Float[Array, "cycle edge"]  # a fundamental cycle basis, entries 0, +-1
+    gamma: Float[Array, ""]
+    level: Float[Array, ""]
 
 
 class Capture(NamedTuple):
@@ -30,6 +52,7 @@ class Capture(NamedTuple):
     metric: Float[Array, "q q"]  # P, of the Lyapunov function V(z) = z' P z
     level: Float[Array, ""]  # the region is V < level
     features: Features  # one trial's features at rest at x* (`pool.rest_features`)
+    energy: Energy | None = None  # a swing network's energy region, where it has one
 
 
 def kept(lay: Layout) -> np.ndarray:
@@ -55,4 +78,17 @@ def basis(lay: Layout) -> np.ndarray:
 def inside(lay: Layout, cap: Capture, y) -> Bool[Array, " lane"]:
     """Which lanes' states `y` (lane, state) are in the capture region."""
     z = quotient(lay, y - cap.centre[None])
-    return jnp.einsum("li,ij,lj->l", z, cap.metric, z) < cap.level
+    into = jnp.einsum("li,ij,lj->l", z, cap.metric, z) < cap.level
+    return into if cap.energy is None else into | in_energy(cap.energy, y)
+
+
+def in_energy(e: Energy, y) -> Bool[Array, " lane"]:
+    """Which lanes' states `y` (lane, state) are in the energy region `e`."""
+    d = y[:, e.phase][:, e.src] - y[:, e.phase][:, e.dst]
+    d = d - 2 * jnp.pi * jnp.round(d / (2 * jnp.pi))  # wrapped into [-pi, pi]
+    w = y[:, e.speed]
+    energy = 0.5 * jnp.sum(e.inertia[None] * w**2, axis=1)
+    energy = energy - jnp.sum(e.drive[None] * d + e.weight[None] * jnp.cos(d), axis=1)
+    near = jnp.all(jnp.abs(d) < e.gamma, axis=1)
+    unwound = jnp.all(jnp.abs(d @ e.cycles.T) < jnp.pi, axis=1)  # winding 0 on every cycle
+    return near & unwound & (energy < e.level)

@@ -11,7 +11,8 @@ every axis on each of the shells `CAPTURE_SHELLS` of it, and where a gradient as
 extent along some coordinate is `CAPTURE_EXTENT` and halves until it passes. The
 engine uses c / `CAPTURE_MARGIN`. The check samples, it does not prove: the margin
 and the shells are why a trial captured there would have settled on x* anyway (the
-tests compare the two, trial by trial).
+tests compare the two, trial by trial). A swing network's synchronous state also gets
+the energy region of `_linear/energy.py`, proved rather than sampled, and much larger.
 """
 
 from typing import NamedTuple
@@ -31,6 +32,7 @@ from .._identify import symmetry
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
+from .energy import certificate
 from .floquet import field_and_jacobian
 
 _SEED = 20261221  # fixed: the same region for the same model and state
@@ -152,23 +154,27 @@ def region(model: ODEModel, s: Settings, state) -> tuple:
     if isinstance(found, str):
         return None, {"capture": f"off: {found}"}
     lin, decay = found
-    verified = _verified_level(model, lin)
-    if verified is None:
-        return None, {"capture": "off: no region around the reference state was verified"}
     dtype = as_dtype(s.dtype)
+    verified = _verified_level(model, lin)
+    energy, about_energy = certificate(model, x, dtype)
+    if verified is None and energy is None:
+        why = "off: no region around the reference state was verified"
+        return None, {"capture": why} | about_energy
     at_rest, features = rest_features(in_dtype(model, dtype), s.engine, jnp.asarray(x, dtype))
     if not bool(at_rest):
-        return None, {"capture": "off: the settle test does not pass at the reference state"}
-    level = verified / defaults.CAPTURE_MARGIN
+        why = "off: the settle test does not pass at the reference state"
+        return None, {"capture": why} | about_energy
+    # Without a verified quadratic region its level is 0: V < 0 holds nowhere.
+    level = 0.0 if verified is None else verified / defaults.CAPTURE_MARGIN
     cap = engine_capture.Capture(
         centre=x.astype(dtype), metric=lin.P.astype(dtype), level=np.asarray(level, dtype),
-        features=jax.tree.map(np.asarray, features),
+        features=jax.tree.map(np.asarray, features), energy=energy,
     )  # fmt: skip
     about = {
         "capture": "on",
         "capture_level": level,
-        "capture_verified_level": verified,
+        "capture_verified_level": np.nan if verified is None else verified,
         "capture_decay": decay,
         "capture_samples": defaults.CAPTURE_SAMPLES,
     }
-    return cap, about
+    return cap, about | about_energy

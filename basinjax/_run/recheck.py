@@ -61,7 +61,10 @@ def recheck(model: ODEModel, s: Settings, out: Outcome, n: int) -> tuple[Outcome
 
     The entries' probes run together, one run for each setting tried (the finer step,
     then each longer observation): the same trials as one run per entry, in full lane
-    pools on all workers (a 100-node grid's single-node run had dozens of entries)."""
+    pools on all workers. They share that run's attractor table, so the entry a probe
+    ends on (its representative, and with it the kind read) is grouped across
+    entries: the verdicts were the per-entry ones in every case tried, by test, not
+    by construction."""
     if out.status is None:
         return out, []
     impossible, finer, rest = _checks(model, s, out, n)

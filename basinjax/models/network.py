@@ -74,6 +74,28 @@ class _Field(eqx.Module):
         lane) is not used."""
         return self._batched if self.node in NODES else None
 
+    def basinjax_energy(self, a) -> dict | None:
+        """What a swing network's energy function is made of, for the energy capture
+        (`_linear/energy.py`): each undirected edge once (`src` < `dst`) with its
+        weight K A_ij, and the nodes' power, damping and inertia; None for other
+        nodes or a graph whose weights are not symmetric (then there is none)."""
+        if self.node != "swing":
+            return None
+        n = self.size
+        if self.src is None:
+            A = np.asarray(a["adjacency"], np.float64)
+        else:
+            A = np.zeros((n, n))
+            np.add.at(A, (np.asarray(self.dst), np.asarray(self.src)), np.asarray(a["weight"]))
+        if not np.array_equal(A, A.T):
+            return None
+        src, dst = np.nonzero(np.triu(A, 1))
+        node = lambda k: np.broadcast_to(np.asarray(a[k], np.float64), (n,))  # noqa: E731
+        return {
+            "src": src, "dst": dst, "weight": float(a["coupling"]) * A[src, dst],
+            "power": node("power"), "damping": node("damping"), "inertia": node("inertia"),
+        }  # fmt: skip
+
     def _batched(self, t, Y, a):
         n = self.size
         col = lambda k: _over_lanes(a[k])  # noqa: E731
