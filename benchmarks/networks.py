@@ -28,6 +28,7 @@ benchmarks/networks.json; numbers in benchmarks/README.md).
 
 import functools as ft
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -46,6 +47,17 @@ from basinjax._run.driver import lanes_for
 
 STEPS = 200
 OUT = Path(__file__).with_name("networks.json")
+
+
+def cpu() -> str:
+    """The machine, as this run found it: timings compare only within one kind (the
+    machines changed from an AVX-512 VM to an AVX2 EPYC on 2026-12-21)."""
+    info = Path("/proc/cpuinfo")
+    text = info.read_text() if info.exists() else ""
+    model = next((line.split(":", 1)[1].strip() for line in text.splitlines()
+                  if line.startswith("model name")), "unknown CPU")  # fmt: skip
+    width = "AVX-512" if "avx512f" in text.split() else "no AVX-512"
+    return f"{len(os.sched_getaffinity(0))}-core {model}, {width}"
 
 
 def ring(N: int) -> bj.ODEModel:
@@ -151,6 +163,7 @@ def single_node(model: bj.ODEModel, nodes: int, n: int = 500) -> dict:
     )
     wall = time.perf_counter() - t
     return {
+        "machine": cpu(),
         "nodes": nodes,
         "n_per_node": n,
         "wall_s": round(wall, 1),
@@ -167,12 +180,13 @@ def main(only=None):
     """Measure, and merge what was measured into networks.json (the keys not measured
     this time, earlier single-node runs among them, stay as they were)."""
     out = json.loads(OUT.read_text()) if OUT.exists() else {}
-    out |= {"machine": "2-core AVX-512 VM (CPU)"}
+    out.setdefault("machine", "2-core AVX-512 VM (CPU), where an entry names none")
     out.setdefault("models", {})
     dt = bj.defaults.DT_AUTONOMOUS
     cases = [(ring(10), 2000), (ring(50), 500), (ring(200), 48), (grid(), 200)]
     for model, n in [c for c in cases if only is None or c[0].name in only]:
         row = {
+            "machine": cpu(),
             "dim": model.dim,
             "lanes": lanes_for(bj.Settings(), 10**6, 1, model.dim),
             "bare_native_steps_per_s": round(bare_rate(model, dt, False)),
