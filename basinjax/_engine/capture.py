@@ -84,7 +84,8 @@ def inside(lay: Layout, cap: Capture, y) -> Bool[Array, " lane"]:
 
 def in_energy(e: Energy, y) -> Bool[Array, " lane"]:
     """Which lanes' states `y` (lane, state) are in the energy region `e`."""
-    d = y[:, e.phase][:, e.src] - y[:, e.phase][:, e.dst]
+    phase = y[:, e.phase]
+    d = phase[:, e.src] - phase[:, e.dst]
     d = d - 2 * jnp.pi * jnp.round(d / (2 * jnp.pi))  # wrapped into [-pi, pi]
     w = y[:, e.speed]
     energy = 0.5 * jnp.sum(e.inertia[None] * w**2, axis=1)

@@ -47,8 +47,16 @@ def settled_count(model: ODEModel, s: Settings, y0: np.ndarray) -> int:
     return int(np.sum(out.status == Status.SETTLED)) + out.overflow
 
 
+def run_together(model: ODEModel, s: Settings, y0s: list[np.ndarray]):
+    """(`Outcome`, [slice]): the sets of states `y0s` run in one run, and where each
+    set's trials are in it."""
+    ends = np.cumsum([len(y0) for y0 in y0s])
+    parts = [slice(int(end - len(y0)), int(end)) for y0, end in zip(y0s, ends, strict=True)]
+    return run(model, s, np.concatenate(y0s)), parts
+
+
 def regular_counts(model: ODEModel, s: Settings, y0s: list[np.ndarray]) -> list[int]:
     """Trials of each set in `y0s` that settle on a regular attractor, all in one run."""
-    regular = on_regular(run(model, s, np.concatenate(y0s)))
-    ends = np.cumsum([len(y0) for y0 in y0s])
-    return [int(part.sum()) for part in np.split(regular, ends[:-1])]
+    out, parts = run_together(model, s, y0s)
+    regular = on_regular(out)
+    return [int(regular[part].sum()) for part in parts]

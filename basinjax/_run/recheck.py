@@ -264,14 +264,12 @@ def _leave(model, s, y0s: list, after: int, kinds: list) -> list[tuple]:
     longer = s.replace(
         observe_after=after, max_blocks=max(s.max_blocks, after + s.observe_blocks + s.window)
     )
-    probe = probes.run(model, longer, np.concatenate(y0s))
+    probe, parts = probes.run_together(model, longer, y0s)
     left = probes.on_regular(probe)
     to = np.array([str(d["kind"]) if d is not None else "" for d in probe.descs], object)
     to = to[probe.label]
-    out, start = [], 0
-    for y0, kind in zip(y0s, kinds, strict=True):
-        part = slice(start, start + len(y0))
-        start = part.stop
+    out = []
+    for part, kind in zip(parts, kinds, strict=True):
         away = left[part] & (to[part] != kind) if kind is not None else left[part]
         out.append((away, probe.blocks[part]))
     return out

@@ -74,6 +74,15 @@ class _Field(eqx.Module):
         lane) is not used."""
         return self._batched if self.node in NODES else None
 
+    def adjacency(self, a) -> np.ndarray:
+        """The weighted adjacency A (node, node), A_ij the weight with which node i
+        feels node j, dense whichever way the coupling is computed."""
+        if self.src is None:
+            return np.asarray(a["adjacency"], np.float64)
+        A = np.zeros((self.size, self.size))
+        np.add.at(A, (np.asarray(self.dst), np.asarray(self.src)), np.asarray(a["weight"]))
+        return A
+
     def basinjax_energy(self, a) -> dict | None:
         """What a swing network's energy function is made of, for the energy capture
         (`_linear/energy.py`): each undirected edge once (`src` < `dst`) with its
@@ -81,12 +90,7 @@ class _Field(eqx.Module):
         nodes or a graph whose weights are not symmetric (then there is none)."""
         if self.node != "swing":
             return None
-        n = self.size
-        if self.src is None:
-            A = np.asarray(a["adjacency"], np.float64)
-        else:
-            A = np.zeros((n, n))
-            np.add.at(A, (np.asarray(self.dst), np.asarray(self.src)), np.asarray(a["weight"]))
+        n, A = self.size, self.adjacency(a)
         if not np.array_equal(A, A.T):
             return None
         src, dst = np.nonzero(np.triu(A, 1))
@@ -290,14 +294,8 @@ def network(
 
 def laplacian(model: ODEModel) -> np.ndarray:
     """The weighted Laplacian L = diag(sum_j K A_ij) - K A of a `network` model."""
-    field = _field_of(model)
-    K = float(model.args["coupling"])
-    if field.src is None:
-        A = np.asarray(model.args["adjacency"], float)
-    else:
-        A = np.zeros((field.size, field.size))
-        np.add.at(A, (np.asarray(field.dst), np.asarray(field.src)), model.args["weight"])
-    return K * (np.diag(A.sum(axis=1)) - A)
+    A = _field_of(model).adjacency(model.args)
+    return float(model.args["coupling"]) * (np.diag(A.sum(axis=1)) - A)
 
 
 def _field_of(model) -> _Field:
