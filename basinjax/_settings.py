@@ -85,7 +85,9 @@ class Analysis:
     `orbit_blocks` blocks. `recheck`: chaotic and quasi-periodic entries checked on a
     few of their trials at a finer step and over a longer observation
     (`_run/recheck.py`). `proximity`: unresolved trials placed on a known irregular
-    attractor they are within its own scale of (`_run/proximity.py`)."""
+    attractor they are within its own scale of (`_run/proximity.py`). `capture_orbits`:
+    a forced model's trials settled once inside a verified region around a stable
+    periodic orbit its first trials found (`_run/pilot.py`)."""
 
     linear_stability: bool = True
     lyapunov_blocks: int = defaults.LYAPUNOV_BLOCKS
@@ -97,6 +99,7 @@ class Analysis:
     orbit_blocks: int = defaults.ORBIT_BLOCKS
     recheck: bool = True
     proximity: bool = True
+    capture_orbits: bool = defaults.CAPTURE_ORBITS
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,6 +126,9 @@ ROLES: dict[str, type] = {
 _OWNER = {f.name: role for role, cls in ROLES.items() for f in dataclasses.fields(cls)}
 NAMES = tuple(_OWNER)
 """Every setting's name, as `Settings(...)`, `replace` and the calls take them."""
+_FIELDS = [f for cls in ROLES.values() for f in dataclasses.fields(cls)]
+FLAGS = tuple(f.name for f in _FIELDS if f.type in (bool, bool | None))
+"""The settings that are True or False (`fast_math` also None): stored as 0 or 1."""
 
 
 @dataclasses.dataclass(frozen=True, init=False)

@@ -102,7 +102,7 @@ def _check_numbers(s) -> None:
               "divergence_bound")  # fmt: skip
     for name in floats:
         check_positive_float(getattr(s, name), name)
-    for name in ("linear_stability", "diagnose", "recheck", "proximity"):
+    for name in ("linear_stability", "diagnose", "recheck", "proximity", "capture_orbits"):
         if not isinstance(getattr(s, name), bool | np.bool_):
             raise TypeError(f"`{name}` must be True or False; got {getattr(s, name)!r}.")
     if s.workers is not None:

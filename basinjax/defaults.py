@@ -588,6 +588,55 @@ grid's returning trials then finish after 95 blocks on average instead of 266 (2
 trials, seed 5; the settle test waits until the decay e^(-alpha t / 2) is below
 `SETTLE_TOL`)."""
 
+CAPTURE_ORBITS = True
+"""`basin_stability` (and every run of at least `CAPTURE_MIN_TRIALS` trials) on a forced
+model settles trials that enter a verified region around a stable periodic orbit its
+first trials found (`_run/pilot.py`, `_linear/orbit_capture.py`): Case 1's period-1
+orbit (multiplier 0.964 a period) otherwise takes ~290 blocks a trial to pass the
+settle test. Every trial keeps the label the settle test gives it (tests compare
+them trial by trial); `blocks` then counts the blocks to capture."""
+
+CAPTURE_PILOT = 1024
+"""Trials of a run integrated first, without capture, to find the orbits to capture:
+two full pools of the default lanes (the pilot lasts as long as its slowest trial, so
+half-empty pools cost as much as full ones: 512 trials took as long). Fixed (not the
+lanes or the workers), so a run's result does not depend on how it is run. An orbit
+less frequent than ~1/1000 may be missed: its trials then settle by the test."""
+
+CAPTURE_MIN_TRIALS = 8 * CAPTURE_PILOT
+"""The fewest trials of a run with a pilot (and orbit capture). The run waits for the
+pilot's slowest trial; where nothing is captured (a chaotic model: its trials are
+observed for 1,400 blocks) that wait is one more wave of trials, at most ~1/8 of a run
+of 8 x 1,024 trials on two pools of 512 lanes. Measured on a chaotic forced Duffing:
+12.6 s with a pilot against 4.4 s without at n = 2,048 (first calls), 7.5-7.8 s
+against 6.8-7.2 s at n = 10,000 (second calls)."""
+
+CAPTURE_ORBIT_SAMPLES = 2048
+"""Points at which the map is evaluated at once when an orbit's region is checked: a
+quarter on each shell (random, and both ends of each axis), and as many near the
+worst of them in each search round. Half of `CAPTURE_SAMPLES`: each point costs P
+forcing periods of integration (Case 2's 13 regions took 4 s at 4 x 4,096)."""
+
+CAPTURE_REGIONS = 16
+"""Regions (points of orbits on the stroboscopic section: a period-P orbit takes P) a
+run captures into, the most visited orbits first. Each costs one quadratic form a
+lane on judged blocks; 16 covers Case 2's attractors (periods 1 to 4) with room."""
+
+CAPTURE_SAME = 1e-2
+"""A settled trial's last state within this (max over coordinates, angles wrapped) of
+a known orbit's point is on that orbit (the attractor table's `CLUSTER_TOL`); the
+Newton-refined orbit must also be this close to the trial it was refined from."""
+
+CAPTURE_SEARCH_ROUNDS = 2
+"""Rounds of the random search near the worst points of each shell of an orbit's
+candidate region (`CAPTURE_ASCENT_STARTS` points, each perturbed by
+`CAPTURE_ASCENT_STEP` of its size, the worst kept): the map has no cheap gradient, and
+the sampled points may miss where it contracts least."""
+
+CAPTURE_RETRIES = 4
+"""Halvings of an orbit's level tried after the first look (a few random points on
+each of 32 halving levels at once) picked one that the full check then refuses."""
+
 CAPTURE_EXTENT = 1.5707963267948966  # pi / 2
 """The largest extent of a capture region along any quotient coordinate: half of pi,
 so that a phase difference inside it is never wrapped to another branch, and a scale

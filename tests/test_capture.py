@@ -32,19 +32,21 @@ def test_the_verified_region_lies_in_the_analytic_basin_and_is_not_needlessly_sm
     model = bj.ODEModel(_cubic, ("x",))
     cap, about = region(model, bj.Settings(), np.zeros(1))
     assert about["capture"] == "on"
-    P = float(cap.metric[0, 0])
+    P = float(cap.metric[0, 0, 0])
     assert P == pytest.approx(0.5)  # A = -1: -2 P = -1
     # dV/dt = x^2 (x^2 - 1) < 0 exactly for |x| < 1; levels halve (radii by sqrt 2),
     # so the first one verified has its radius in [1 / sqrt 2, 1).
     assert 1 / math.sqrt(2) <= _radius(about, P) < 1
-    assert cap.level == pytest.approx(about["capture_verified_level"] / bj.defaults.CAPTURE_MARGIN)
+    assert cap.level[0] == pytest.approx(
+        about["capture_verified_level"] / bj.defaults.CAPTURE_MARGIN
+    )
     assert about["capture_decay"] == pytest.approx(1.0)
     # Wells at the integers, 5 uncoupled nodes: each basin |x_i| < 1/2, a box; the
     # region is a ball (P = I / 2), inside the box only if its radius is below 1/2.
     wells = bj.ODEModel(lambda t, y, a: -jnp.sin(2 * jnp.pi * y) / (2 * jnp.pi),
                         tuple(f"x{i}" for i in range(5)))  # fmt: skip
     cap, about = region(wells, bj.Settings(), np.zeros(5))
-    np.testing.assert_allclose(cap.metric, np.eye(5) / 2, atol=1e-12)
+    np.testing.assert_allclose(cap.metric[0], np.eye(5) / 2, atol=1e-12)
     assert 0.5 / math.sqrt(2) <= _radius(about, 0.5) < 0.5
 
 

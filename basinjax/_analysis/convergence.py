@@ -29,7 +29,7 @@ from .._identify.outcome import Outcome
 from .._io import results
 from .._model import ODEModel
 from .._run import driver
-from .._settings import NAMES, Settings
+from .._settings import FLAGS, NAMES, Settings
 from .._status import FAILURES
 from .._validate import check_positive_int, check_seed
 from .continuation import _extent, match
@@ -62,7 +62,7 @@ def _settings_of(result: xr.Dataset) -> Settings:
         v = v.item() if hasattr(v, "item") else v
         if v == "auto":
             v = None
-        elif name in ("linear_stability", "diagnose", "recheck", "proximity", "fast_math"):
+        elif name in FLAGS:
             v = bool(v)
         values[name] = v
     return Settings(**values)

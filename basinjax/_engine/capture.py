@@ -14,6 +14,12 @@ trial's result still depends on its initial state alone.
 A swing network has a second, much larger region (`Energy`, `_linear/energy.py`):
 where its energy function is below a barrier that no trajectory can cross, proved
 rather than sampled. A trial is captured when it is in either.
+
+A forced model's stable periodic orbits get one region each of their P points on the
+stroboscopic section (`_linear/orbit_capture.py`): the same sublevel sets, of the
+Lyapunov function of the P-period map, checked on the map itself. A `Capture` holds
+K such regions (K centres, padded with empty ones, level 0), each with the features
+its trials are given.
 """
 
 from typing import NamedTuple
@@ -45,13 +51,15 @@ class Energy(NamedTuple):
 
 
 class Capture(NamedTuple):
-    """A verified capture region, as the engine takes it (arrays: one compilation
-    for any reference state of the same shapes)."""
+    """K verified capture regions, as the engine takes them (arrays: one compilation
+    for any reference states of the same shapes). Region k is {V_k(z) < level_k} with
+    z the deviation from `centre[k]` in quotient coordinates; an unused one has level 0
+    (V < 0 nowhere)."""
 
-    centre: Float[Array, " state"]  # the fixed point x*
-    metric: Float[Array, "q q"]  # P, of the Lyapunov function V(z) = z' P z
-    level: Float[Array, ""]  # the region is V < level
-    features: Features  # one trial's features at rest at x* (`pool.rest_features`)
+    centre: Float[Array, "region state"]  # a fixed point x*, or a point of an orbit
+    metric: Float[Array, "region q q"]  # P_k, of the Lyapunov function V(z) = z' P z
+    level: Float[Array, " region"]  # region k is V_k < level_k
+    features: Features  # leading axis region: the features its trials are given
     energy: Energy | None = None  # a swing network's energy region, where it has one
 
 
@@ -75,11 +83,16 @@ def basis(lay: Layout) -> np.ndarray:
     return symmetry.chained(lay, np.eye(lay.dim), axis=0)[kept(lay)]
 
 
-def inside(lay: Layout, cap: Capture, y) -> Bool[Array, " lane"]:
-    """Which lanes' states `y` (lane, state) are in the capture region."""
-    z = quotient(lay, y - cap.centre[None])
-    into = jnp.einsum("li,ij,lj->l", z, cap.metric, z) < cap.level
-    return into if cap.energy is None else into | in_energy(cap.energy, y)
+def inside(lay: Layout, cap: Capture, y) -> tuple[Bool[Array, " lane"], Int[Array, " lane"]]:
+    """(in some region, the first region it is in, or 0) for the lanes' states `y`
+    (lane, state). The energy region counts as region 0 (it is a fixed point's)."""
+    into = jnp.zeros(y.shape[:1], bool)
+    which = jnp.zeros(y.shape[:1], jnp.int32)
+    for k in range(cap.centre.shape[0]):  # K is small: one quadratic form each
+        z = quotient(lay, y - cap.centre[k][None])
+        here = (jnp.einsum("li,ij,lj->l", z, cap.metric[k], z) < cap.level[k]) & ~into
+        which, into = jnp.where(here, k, which), into | here
+    return (into, which) if cap.energy is None else (into | in_energy(cap.energy, y), which)
 
 
 def in_energy(e: Energy, y) -> Bool[Array, " lane"]:

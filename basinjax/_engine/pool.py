@@ -152,10 +152,11 @@ def verdict(lay: Layout, s: EngineSettings, ring: BlockRecord, acc, k, newest):
 
 def captured(lay: Layout, cap: Capture, v: Verdict, y, judged) -> Verdict:
     """`v` with the lanes that are in the capture region at a judged block (and not
-    settled by the test) settled there, with the features of the fixed point."""
-    no = lambda y: jnp.zeros(y.shape[:1], bool)  # noqa: E731
-    into = jax.lax.cond(judged, ft.partial(capture_region.inside, lay, cap), no, y) & ~v.settled
-    ref = lambda f, a: jnp.where(record.lead(into, a.ndim), f[None], a)  # noqa: E731
+    settled by the test) settled there, with the features of the region they are in."""
+    no = lambda y: (jnp.zeros(y.shape[:1], bool), jnp.zeros(y.shape[:1], jnp.int32))  # noqa: E731
+    into, which = jax.lax.cond(judged, ft.partial(capture_region.inside, lay, cap), no, y)
+    into = into & ~v.settled
+    ref = lambda f, a: jnp.where(record.lead(into, a.ndim), f[which], a)  # noqa: E731
     features = jax.tree.map(ref, cap.features, v.features)
     return Verdict(v.settled | into, v.irregular & ~into, features, into)
 

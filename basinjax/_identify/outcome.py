@@ -31,3 +31,4 @@ class Outcome:
     # Every trial's last state (models with `features` only).
     final: np.ndarray | None = None
     captured: int = 0  # trials settled by a capture region (`_engine/capture`)
+    capture: dict | None = None  # how the run's orbit capture went (`_run/pilot.py`)

@@ -169,9 +169,10 @@ def region(model: ODEModel, s: Settings, state) -> tuple:
         return None, {"capture": why} | about_energy
     # Without a verified quadratic region its level is 0: V < 0 holds nowhere.
     level = 0.0 if verified is None else verified / defaults.CAPTURE_MARGIN
+    one = lambda a: np.asarray(a)[None]  # noqa: E731  (one region: K = 1)
     cap = engine_capture.Capture(
-        centre=x.astype(dtype), metric=lin.P.astype(dtype), level=np.asarray(level, dtype),
-        features=jax.tree.map(np.asarray, features), energy=energy,
+        centre=one(x.astype(dtype)), metric=one(lin.P.astype(dtype)),
+        level=one(np.asarray(level, dtype)), features=jax.tree.map(one, features), energy=energy,
     )  # fmt: skip
     about = {
         "capture": "on",

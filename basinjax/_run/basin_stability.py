@@ -231,6 +231,8 @@ def after_run(model, s, out, n: int, attrs: dict, *, label: str = ""):
     """(outcome, attrs) once the run is done: trials `placed`, irregular verdicts
     rechecked, and the hints of all of it and of the diagnosis (warned after `label`,
     where given)."""
+    if out.capture:  # the orbit capture's account (`_run/pilot.py`)
+        attrs = {**attrs, **out.capture, "captured": out.captured}
     out, refused = placed(model, s, out)
     out, checked = recheck(model, s, out, n)
     return out, _explained(model, s, out, n, attrs, checked + refused, label=label)

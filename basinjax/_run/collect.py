@@ -99,6 +99,7 @@ class Collector:
         self.batch = batch  # `group` always sees this many trials: compiled once
         self.cpu = jax.devices("cpu")[0]
         self._compiling = None
+        self._grouped = False  # `group` has run (so it is compiled)
         self.keep = keep_trials
         if keep_trials:
             self.label = np.full(n, -1, np.int64)
@@ -124,6 +125,8 @@ class Collector:
     def precompile(self, executor) -> None:
         """Compile `group` on another thread while the engine compiles: the first
         run of a model then waits for one compilation at a time, not two in a row."""
+        if self._compiling is not None or self._grouped:
+            return  # asked again (a run with a pilot): compiled, or compiling
         features = record.blank(self.shapes, (self.batch,))
         args = (features, np.zeros(self.batch, bool), *self.table, self.tol)
         args = jax.device_put(args, self.cpu)  # as `_group` passes them: same cache entry
@@ -195,6 +198,7 @@ class Collector:
         if self._compiling is not None:
             self._compiling.result()
             self._compiling = None
+        self._grouped = True
         c, pad = len(status), self.batch - len(status)
         valid = np.pad(status == Status.SETTLED, (0, pad))
         into = self.spill if spill else self.table

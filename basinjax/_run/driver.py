@@ -21,7 +21,7 @@ from .._identify.outcome import Outcome
 from .._linear import kinds
 from .._model import ODEModel
 from .._settings import Settings
-from . import memory
+from . import memory, pilot
 from .collect import Collector
 from .finish import finish
 from .workers import Job, padded, pow2_at_least, queues_of, run_local, run_on_cluster
@@ -74,13 +74,19 @@ def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int, cpu=Non
     share (n = 10,000 on two workers once went as 8,192 and 1,808), and queue arrays
     of one length fixed by the settings."""
     lanes = lanes_for(s, n, workers, model.dim, cpu)
+    width = max(s.chunk_size, lanes)
+    queue = queue_length(s, n, workers, lanes)
+    dtype = as_dtype(s.dtype)
+    return Job(model, s.engine, initial, lanes, queue, pow2_at_least(width), dtype)
+
+
+def queue_length(s: Settings, n: int, workers: int, lanes: int) -> int:
+    """Trials a queue: n split evenly between the workers, in queues that are a
+    multiple of the lanes and at most `chunk_size` (or the lanes)."""
     per_worker = max(1, -(-n // workers))
     queues = _ceil_div(per_worker, s.chunk_size)  # per worker
     queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes
-    width = max(s.chunk_size, lanes)
-    queue = min(max(queue, lanes), width)
-    dtype = as_dtype(s.dtype)
-    return Job(model, s.engine, initial, lanes, queue, pow2_at_least(width), dtype)
+    return min(max(queue, lanes), max(s.chunk_size, lanes))
 
 
 def run(
@@ -129,13 +135,21 @@ def run(
             store.write(out)
         return collect(out)
 
-    queues = queues_of(collect.done, job.queue)
+    about = pilot.plan(model, s, n, collect.done.count()) if capture is None else {}
     with tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar:
         bar.update(collect.done.count())
+        ahead = (lambda: kinds.prepare(model, s)) if s.linear_stability else None
+        if about is None:
+            job, about = pilot.run(model, s, job, devices, shapes, y0_all=y0_all, take=take,
+                                   bar=bar, collect=collect, ahead=ahead)  # fmt: skip
+            ahead, m = None, defaults.CAPTURE_PILOT  # the rest in equal queues after it
+            job = dataclasses.replace(job, queue=queue_length(s, n - m, len(devices), job.lanes))
+            queues = queues_of(collect.done, job.queue, start=m)
+        else:
+            queues = queues_of(collect.done, job.queue)
         if client is not None:
             run_on_cluster(client, job, list(queues), take, bar)
         else:
-            ahead = (lambda: kinds.prepare(model, s)) if s.linear_stability else None
             run_local(
                 job, queues, devices, y0_all=y0_all, take=take, bar=bar, collect=collect,
                 ahead=ahead,
@@ -144,7 +158,7 @@ def run(
         store.compact()  # a few files, not one per batch
     if keep_trials:
         _fill(y0_all, job)
-    return finish(model, s, collect, y0_all)
+    return dataclasses.replace(finish(model, s, collect, y0_all), capture=about)
 
 
 def _fill(y0_all: np.ndarray, job: Job) -> None:

@@ -46,10 +46,11 @@ def pow2_at_least(n: int) -> int:
     return 1 << max(0, int(n - 1).bit_length())
 
 
-def queues_of(done: Done, size: int) -> Iterator[np.ndarray]:
-    """The unfinished trials, in queues of at most `size`, made as they are needed."""
-    for start in range(0, done.n, size):
-        idx = done.pending(start, min(start + size, done.n))
+def queues_of(done: Done, size: int, start: int = 0) -> Iterator[np.ndarray]:
+    """The unfinished trials from `start` on, in queues of at most `size`, made as they
+    are needed."""
+    for first in range(start, done.n, size):
+        idx = done.pending(first, min(first + size, done.n))
         if len(idx):
             yield idx
 

@@ -1,0 +1,77 @@
+"""The pilot of a run with orbit capture: its first trials find the orbits to capture.
+
+A forced model's trials on a slowly attracting periodic orbit spend most of their
+blocks waiting for the settle test (Case 1's period-1 orbit, multiplier 0.964 a
+period: ~290 blocks a trial). The run's first `CAPTURE_PILOT` trials are integrated
+without capture; the stable orbits they settled on get verified regions
+(`_linear/orbit_capture.py`), and every other trial is settled once it is inside one.
+The pilot's trials are always integrated the same way and are the same trials, so a
+run's result depends on its seed, n and settings alone, with a store, a cluster or
+neither. The run waits for the pilot's slowest trial, which costs most where nothing
+is captured (a chaotic model's trials are observed for 1,400 blocks): so only runs of
+at least `CAPTURE_MIN_TRIALS` trials have a pilot, where that wait is at most ~1/8 of
+the run.
+"""
+
+import dataclasses
+
+import jax
+import numpy as np
+
+from .. import defaults
+from .._engine.pool import Finished
+from .._linear import orbit_capture
+from .._model import ODEModel
+from .._settings import Settings
+from .workers import Job, run_local
+
+
+def plan(model: ODEModel, s: Settings, n: int, done: int) -> dict | None:
+    """None where this run has a pilot; otherwise the attrs that say why not (none
+    where orbit capture does not apply to the model at all)."""
+    if orbit_capture.usable(model, s) is not None:
+        return {}
+    if not s.capture_orbits:
+        return {"capture": "off: capture_orbits=False"}
+    if n < defaults.CAPTURE_MIN_TRIALS:
+        return {"capture": f"off: fewer than {defaults.CAPTURE_MIN_TRIALS:,} trials"}
+    if done >= n:
+        return {"capture": "off: every trial was read from the store"}
+    return None
+
+
+def _joined(parts: list) -> Finished:
+    rows = [p._replace(count=None) for p in parts if int(p.count)]
+    joined = jax.tree.map(lambda *a: np.concatenate(a), *rows)
+    return joined._replace(count=np.int32(len(joined.idx)))
+
+
+def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take, bar,
+        collect, ahead) -> tuple[Job, dict]:  # fmt: skip
+    """Integrate the pilot (on the run's workers, compiling the engine the run then
+    uses), hand its trials that are not stored yet to `take`, and return the run's
+    job with the verified regions as its capture, with a description of them. An
+    interrupt during the pilot keeps none of its trials (a resumed run integrates the
+    pilot again in any case)."""
+    m = defaults.CAPTURE_PILOT
+    then = ahead
+    ahead = lambda: (orbit_capture.prepare(model, s), then and then())  # noqa: E731
+    job = dataclasses.replace(job, capture=orbit_capture.empty(model, shapes, job.dtype))
+    parts: list = []
+    queues = np.array_split(np.arange(m), max(len(devices), -(-m // job.queue)))
+    run_local(job, iter(queues), devices, y0_all=y0_all, take=lambda out: parts.append(out) or 0,
+              bar=_Quiet(), collect=collect, ahead=ahead)  # fmt: skip
+    rows = _joined(parts)
+    cap, about = orbit_capture.regions(model, s, rows, job.dtype)
+    keep = np.isin(rows.idx, collect.done.pending(0, m))  # not in the store already
+    if keep.any():
+        part = jax.tree.map(lambda a: a[keep], rows._replace(count=None))
+        bar.update(take(part._replace(count=np.int32(keep.sum()))))
+    return dataclasses.replace(job, capture=cap), about
+
+
+class _Quiet:
+    """The pilot's progress goes to the run's bar when its trials are taken."""
+
+    def update(self, _n) -> None:
+        pass
