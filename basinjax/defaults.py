@@ -629,9 +629,10 @@ Newton-refined orbit must also be this close to the trial it was refined from.""
 
 CAPTURE_SEARCH_ROUNDS = 2
 """Rounds of the random search near the worst points of each shell of an orbit's
-candidate region (`CAPTURE_ASCENT_STARTS` points, each perturbed by
-`CAPTURE_ASCENT_STEP` of its size, the worst kept): the map has no cheap gradient, and
-the sampled points may miss where it contracts least."""
+candidate region (each of its `CAPTURE_ASCENT_STARTS` worst points perturbed by
+`CAPTURE_ASCENT_STEP` of its size, and the worst of those searched around in the next
+round): the map has no cheap gradient, and the sampled points may miss where it
+contracts least."""
 
 CAPTURE_RETRIES = 4
 """Halvings of an orbit's level tried after the first look (a few random points on

@@ -200,3 +200,24 @@ def test_a_run_with_a_pilot_resumes_from_its_store_identically(tmp_path, monkeyp
             np.testing.assert_array_equal(resumed[v].values, full[v].values, err_msg=v)
         assert resumed.attrs["capture"] == full.attrs["capture"]
         assert resumed.attrs["captured"] == full.attrs["captured"]
+
+
+def test_the_pilot_s_trials_are_taken_in_index_order_whatever_order_they_finished_in():
+    """The regions are built from the pilot's rows in order (the first trial of an
+    orbit owns it; the tries are capped): that order must not be the finishing order,
+    which depends on the workers, lanes and queues."""
+    from basinjax._engine.pool import Finished
+    from basinjax._run import pilot
+
+    rng = np.random.default_rng(0)
+    idx = rng.permutation(40).astype(np.int32)
+    parts = [
+        Finished(idx=i, status=i % 3, blocks=i + 48, features={"f": i * 0.5},
+                 final=i[:, None] * 1.0, count=np.int32(len(i)))
+        for i in np.array_split(idx, 5)
+    ]  # fmt: skip
+    rows = pilot._joined(parts[::-1])
+    np.testing.assert_array_equal(rows.idx, np.arange(40))
+    np.testing.assert_array_equal(rows.blocks, np.arange(40) + 48)
+    np.testing.assert_array_equal(rows.features["f"], np.arange(40) * 0.5)
+    assert int(rows.count) == 40

@@ -39,7 +39,7 @@ from . import floquet
 from .capture import _directions
 
 _SEED = 20261222  # fixed: the same regions for the same orbits
-_RUNGS = 32  # levels of the first look, halving: radii down to 2^-16 of the largest
+_RUNGS = 32  # levels of the first look, halving: radii down to 2^-15.5 of the largest
 
 
 def usable(model: ODEModel, s: Settings) -> str | None:
@@ -105,15 +105,16 @@ def _on_shells(Z1, levels) -> np.ndarray:
 
 
 def _ladder(phi: _Map, x, Q, P: int, c0: float) -> int | None:
-    """The first rung j of the levels c0 / 2^j whose shells at j, ..., j + 3 (the
-    shells of level c0 / 2^j: `CAPTURE_SHELLS`) the map lowers V on, at a few random
-    points each, all rungs in one evaluation of the map; None if none."""
+    """The first rung j of the levels c0 / 2^j such that the map lowers V on the shell
+    of every rung from j down (the whole region {V < c0 / 2^j}: on a map, V falling on
+    its boundary alone would not keep a trial inside), at a few random points each,
+    all rungs in one evaluation of the map; None if none."""
     rungs = _RUNGS
     Z1 = _directions(Q, phi.rows // rungs - 2 * len(Q))
     levels = c0 / 2.0 ** np.arange(rungs)
     ok = (_ratios(phi, x, Q, P, _on_shells(Z1, levels)) < 1).reshape(rungs, -1).all(axis=1)
     span = len(defaults.CAPTURE_SHELLS)
-    return next((j for j in range(rungs - span + 1) if ok[j : j + span].all()), None)
+    return next((j for j in range(rungs - span + 1) if ok[j:].all()), None)
 
 
 def _contracts(phi: _Map, x, Q, P: int, c: float) -> bool:
@@ -142,7 +143,8 @@ def _contracts(phi: _Map, x, Q, P: int, c: float) -> bool:
 
 
 def _level(phi: _Map, x, Q, P: int) -> float | None:
-    """The largest level of the ladder whose region passes `_contracts`, or None."""
+    """The level the ladder picks, or one of the `CAPTURE_RETRIES` halvings below it,
+    whose shells pass `_contracts` (the first that does); None if none."""
     extent = np.sqrt(np.diag(np.linalg.inv(Q)))  # of {V < 1} along each coordinate
     c0 = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
     j = _ladder(phi, x, Q, P, c0)
@@ -214,11 +216,18 @@ def regions(model: ODEModel, s: Settings, rows, dtype) -> tuple[Capture, dict]:
     # (`min_blocks`), a region would settle none sooner: not worth its check.
     blocks = np.asarray(rows.blocks)[which]
     slow = [np.mean(blocks[owner == o]) > s.min_blocks + s.judge_every for o in range(len(found))]
+    stable = len(found)
     found, counts = (
         [f for f, w in zip(found, slow, strict=True) if w],
         counts[np.asarray(slow, bool)],
     )
-    return _assembled(phi, rows, found, counts, dtype)
+    cap, about = _assembled(phi, rows, found, counts, dtype)
+    if not about["capture_orbit_count"]:
+        why = ("no stable periodic orbit among the pilot's trials" if not stable else
+               "its orbits' trials settle at min_blocks already" if not found else
+               "no region around the pilot's orbits was verified")  # fmt: skip
+        about["capture"] = f"off: {why}"
+    return cap, about
 
 
 def _assembled(phi: _Map, rows, found, counts, dtype) -> tuple[Capture, dict]:
@@ -247,9 +256,7 @@ def _assembled(phi: _Map, rows, found, counts, dtype) -> tuple[Capture, dict]:
     features = jax.tree.map(lambda f, b: np.where(record.lead(used, f.ndim), f, b), features, blank)
     cap = Capture(centre.astype(dtype), metric.astype(dtype), level.astype(dtype), features)
     about = {
-        "capture": f"on: {len(verified)} orbits, {k} regions"
-        if verified
-        else "off: no stable periodic orbit to capture among the pilot's trials",
+        "capture": f"on: {len(verified)} orbits, {k} regions",
         "capture_orbit_count": len(verified),
         "capture_regions": k,
     }

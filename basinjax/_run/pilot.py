@@ -35,15 +35,19 @@ def plan(model: ODEModel, s: Settings, n: int, done: int) -> dict | None:
         return {"capture": "off: capture_orbits=False"}
     if n < defaults.CAPTURE_MIN_TRIALS:
         return {"capture": f"off: fewer than {defaults.CAPTURE_MIN_TRIALS:,} trials"}
-    if done >= n:
-        return {"capture": "off: every trial was read from the store"}
+    if done >= n:  # the stored trials were captured as that run did (`captured`)
+        return {"capture": "as stored: every trial was read from the store"}
     return None
 
 
 def _joined(parts: list) -> Finished:
+    """The pilot's finished trials in index order: the order they finished in depends
+    on the workers, lanes and queues, and the regions must not."""
     rows = [p._replace(count=None) for p in parts if int(p.count)]
     joined = jax.tree.map(lambda *a: np.concatenate(a), *rows)
-    return joined._replace(count=np.int32(len(joined.idx)))
+    order = np.argsort(joined.idx, kind="stable")
+    joined = jax.tree.map(lambda a: a[order], joined)
+    return joined._replace(count=np.int32(len(order)))
 
 
 def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take, bar,
@@ -52,7 +56,8 @@ def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take
     uses), hand its trials that are not stored yet to `take`, and return the run's
     job with the verified regions as its capture, with a description of them. An
     interrupt during the pilot keeps none of its trials (a resumed run integrates the
-    pilot again in any case)."""
+    pilot again in any case). With a Dask client the pilot runs here, on this
+    process's devices, before the cluster's tasks."""
     m = defaults.CAPTURE_PILOT
     then = ahead
     ahead = lambda: (orbit_capture.prepare(model, s), then and then())  # noqa: E731
