@@ -24,7 +24,7 @@ from .._settings import Settings
 from . import memory, pilot
 from .collect import Collector
 from .finish import finish
-from .workers import Job, padded, pow2_at_least, queues_of, run_local, run_on_cluster
+from .workers import Job, padded, pow2_at_least, queue_length, queues_of, run_local, run_on_cluster
 
 
 def worker_devices(s: Settings) -> list:
@@ -40,10 +40,6 @@ def worker_devices(s: Settings) -> list:
     else:
         count = len(devices)
     return [devices[w % len(devices)] for w in range(count)]
-
-
-def _ceil_div(a: int, b: int) -> int:
-    return -(-a // b)
 
 
 def lanes_for(s: Settings, n: int, workers: int, dim: int = 1, cpu: bool | None = None) -> int:
@@ -75,18 +71,9 @@ def job_for(model: ODEModel, s: Settings, initial, n: int, workers: int, cpu=Non
     of one length fixed by the settings."""
     lanes = lanes_for(s, n, workers, model.dim, cpu)
     width = max(s.chunk_size, lanes)
-    queue = queue_length(s, n, workers, lanes)
+    queue = queue_length(s.chunk_size, n, workers, lanes)
     dtype = as_dtype(s.dtype)
     return Job(model, s.engine, initial, lanes, queue, pow2_at_least(width), dtype)
-
-
-def queue_length(s: Settings, n: int, workers: int, lanes: int) -> int:
-    """Trials a queue: n split evenly between the workers, in queues that are a
-    multiple of the lanes and at most `chunk_size` (or the lanes)."""
-    per_worker = max(1, -(-n // workers))
-    queues = _ceil_div(per_worker, s.chunk_size)  # per worker
-    queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes
-    return min(max(queue, lanes), max(s.chunk_size, lanes))
 
 
 def run(
@@ -139,12 +126,12 @@ def run(
     with tqdm(total=n, desc=description, unit="trial", disable=not progress, leave=False) as bar:
         bar.update(collect.done.count())
         ahead = (lambda: kinds.prepare(model, s)) if s.linear_stability else None
-        if about is None:
-            job, about = pilot.run(model, s, job, devices, shapes, y0_all=y0_all, take=take,
-                                   bar=bar, collect=collect, ahead=ahead)  # fmt: skip
-            ahead, m = None, defaults.CAPTURE_PILOT  # the rest in equal queues after it
-            job = dataclasses.replace(job, queue=queue_length(s, n - m, len(devices), job.lanes))
-            queues = queues_of(collect.done, job.queue, start=m)
+        if about is None:  # the pilot, then the rest of the trials with its capture
+            job, about, queues = pilot.run(
+                model, s, job, devices, shapes, y0_all=y0_all, take=take, bar=bar,
+                collect=collect, ahead=ahead,
+            )  # fmt: skip
+            ahead = None
         else:
             queues = queues_of(collect.done, job.queue)
         if client is not None:

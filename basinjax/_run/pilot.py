@@ -14,6 +14,7 @@ the run.
 """
 
 import dataclasses
+from collections.abc import Iterator
 
 import jax
 import numpy as np
@@ -23,7 +24,7 @@ from .._engine.pool import Finished
 from .._linear import orbit_capture
 from .._model import ODEModel
 from .._settings import Settings
-from .workers import Job, run_local
+from .workers import Job, queue_length, queues_of, run_local
 
 
 def plan(model: ODEModel, s: Settings, n: int, done: int) -> dict | None:
@@ -51,28 +52,35 @@ def _joined(parts: list) -> Finished:
 
 
 def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take, bar,
-        collect, ahead) -> tuple[Job, dict]:  # fmt: skip
+        collect, ahead) -> tuple[Job, dict, Iterator]:  # fmt: skip
     """Integrate the pilot (on the run's workers, compiling the engine the run then
     uses), hand its trials that are not stored yet to `take`, and return the run's
-    job with the verified regions as its capture, with a description of them. An
+    job with the verified regions as its capture, a description of them, and the
+    queues of the rest (the trials after the pilot, in equal queues). An
     interrupt during the pilot keeps none of its trials (a resumed run integrates the
     pilot again in any case). With a Dask client the pilot runs here, on this
     process's devices, before the cluster's tasks."""
     m = defaults.CAPTURE_PILOT
-    then = ahead
-    ahead = lambda: (orbit_capture.prepare(model, s), then and then())  # noqa: E731
+
+    def compile_ahead():  # the map the regions are checked on, then the run's own
+        orbit_capture.prepare(model, s)
+        if ahead is not None:
+            ahead()
+
     job = dataclasses.replace(job, capture=orbit_capture.empty(model, shapes, job.dtype))
     parts: list = []
     queues = np.array_split(np.arange(m), max(len(devices), -(-m // job.queue)))
     run_local(job, iter(queues), devices, y0_all=y0_all, take=lambda out: parts.append(out) or 0,
-              bar=_Quiet(), collect=collect, ahead=ahead)  # fmt: skip
+              bar=_Quiet(), collect=collect, ahead=compile_ahead)  # fmt: skip
     rows = _joined(parts)
     cap, about = orbit_capture.regions(model, s, rows, job.dtype)
     keep = np.isin(rows.idx, collect.done.pending(0, m))  # not in the store already
     if keep.any():
         part = jax.tree.map(lambda a: a[keep], rows._replace(count=None))
         bar.update(take(part._replace(count=np.int32(keep.sum()))))
-    return dataclasses.replace(job, capture=cap), about
+    rest = queue_length(s.chunk_size, collect.done.n - m, len(devices), job.lanes)
+    job = dataclasses.replace(job, capture=cap, queue=rest)
+    return job, about, queues_of(collect.done, job.queue, start=m)
 
 
 class _Quiet:

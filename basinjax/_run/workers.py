@@ -46,6 +46,19 @@ def pow2_at_least(n: int) -> int:
     return 1 << max(0, int(n - 1).bit_length())
 
 
+def queue_length(chunk_size: int, n: int, workers: int, lanes: int) -> int:
+    """Trials a queue: n split evenly between the workers, in queues that are a
+    multiple of the lanes and at most `chunk_size` (or the lanes)."""
+    per_worker = max(1, _ceil_div(n, workers))
+    queues = _ceil_div(per_worker, chunk_size)  # per worker
+    queue = _ceil_div(_ceil_div(per_worker, queues), lanes) * lanes
+    return min(max(queue, lanes), max(chunk_size, lanes))
+
+
+def _ceil_div(a: int, b: int) -> int:
+    return -(-a // b)
+
+
 def queues_of(done: Done, size: int, start: int = 0) -> Iterator[np.ndarray]:
     """The unfinished trials from `start` on, in queues of at most `size`, made as they
     are needed."""
