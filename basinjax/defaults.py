@@ -598,24 +598,58 @@ them trial by trial); `blocks` then counts the blocks to capture."""
 
 CAPTURE_PILOT = 1024
 """Trials of a run integrated first, without capture, to find the orbits to capture:
-two full pools of the default lanes (the pilot lasts as long as its slowest trial, so
-half-empty pools cost as much as full ones: 512 trials took as long). Fixed (not the
+two full pools of the default lanes (the pilot lasts as long as its slowest trial, at
+most `CAPTURE_PILOT_BLOCKS`, so half-empty pools cost as much as full ones). Fixed (not the
 lanes or the workers), so a run's result does not depend on how it is run. An orbit
 less frequent than ~1/1000 may be missed: its trials then settle by the test."""
 
+CAPTURE_PILOT_BLOCKS = 96
+"""Blocks a pilot's trial runs at most (at least twice `min_blocks`): those not finished
+by then are integrated again from their start with the capture, and their last states
+give the orbits they approach (Newton from them). Without the limit the run waited for
+the pilot's slowest trial: Case 1's orbit I settles by the test in 248-312 blocks,
+a chaotic model's trials are observed for 1,400. At 96 the orbits whose trials settle
+fast have settled (the features of a real trial), and a trial on a slow one (Case 1's
+orbit I, multiplier 0.964 a period) is within ~0.03 of its start's distance."""
+
+CAPTURE_RETURN = 1e-2
+"""A pilot's stopped trial whose state comes back within this (max over coordinates,
+angles wrapped) after P forcing periods is near a period-P orbit: Newton is tried from
+it. Chaotic and transient trials do not come back, and cost no Newton."""
+
+CAPTURE_NEAR = 0.1
+"""The farthest a stopped trial may be from an orbit and still count as approaching
+it (its return over 1 - rho bounds the distance a contraction by rho leaves, capped
+here): such trials need no Newton of their own."""
+
 CAPTURE_MIN_TRIALS = 8 * CAPTURE_PILOT
-"""The fewest trials of a run with a pilot (and orbit capture). The run waits for the
-pilot's slowest trial; where nothing is captured (a chaotic model: its trials are
-observed for 1,400 blocks) that wait is one more wave of trials, at most ~1/8 of a run
-of 8 x 1,024 trials on two pools of 512 lanes. Measured on a chaotic forced Duffing:
-12.6 s with a pilot against 4.4 s without at n = 2,048 (first calls), 7.5-7.8 s
-against 6.8-7.2 s at n = 10,000 (second calls)."""
+"""The fewest trials of a run with a pilot (and orbit capture). Its cost is fixed: the
+pilot's stopped trials are integrated twice (at most `CAPTURE_PILOT_BLOCKS` blocks
+more each), and checking the regions takes 0.4 s for Case 1's three and 2.7 s for
+Case 2's thirteen. Measured (warm, same process, two runs each, capture against
+`capture_orbits=False`): n = 4,096: Case 1 1.55 s against 2.0, Case 2 4.9 against 4.0,
+a chaotic forced Duffing (x'' + 0.25x' - x + x^3 = 0.3 cos 1.2t) 3.5 against 3.2;
+n = 10,000: Case 2 6.5-7.0 against 8.3, the chaotic one 6.9-7.1 against 6.8-6.9."""
 
 CAPTURE_ORBIT_SAMPLES = 2048
 """Points at which the map is evaluated at once when an orbit's region is checked: a
 quarter on each shell (random, and both ends of each axis), and as many near the
 worst of them in each search round. Half of `CAPTURE_SAMPLES`: each point costs P
 forcing periods of integration (Case 2's 13 regions took 4 s at 4 x 4,096)."""
+
+CAPTURE_MAP_PERIODS = 8
+"""A period-P orbit's regions may be checked on Phi^L for L up to the least multiple
+of P from this on, rather than on Phi^P (`CAPTURE_CONTRACTION` picks L): a captured
+trial must converge, not come closer every period. Over 8 periods Case 1's orbit I
+(multiplier 0.964) contracts by 0.75 rather than 0.964, so the nonlinear terms may be
+larger: its region verified was ~5x wider, and a trial took 58.6 blocks on average
+against 91.5 (n = 10,000, every label the same as without capture). Each period of L
+is a period of integration in every map evaluation of the check."""
+
+CAPTURE_CONTRACTION = 0.75
+"""The linear contraction over L periods (the slowest multiplier's modulus) the check
+asks for, where `CAPTURE_MAP_PERIODS` allows: an orbit that contracts this much in P
+periods (Case 1's orbit II: 0.749 in 2) is checked on Phi^P, the cheapest."""
 
 CAPTURE_REGIONS = 16
 """Regions (points of orbits on the stroboscopic section: a period-P orbit takes P) a

@@ -41,6 +41,8 @@ def double_well() -> bj.ODEModel:
 
 
 SYSTEMS = {
+    # orbit I's trials settle by the test in 248-312 blocks: found from the stopped ones
+    "case1": (lambda: bj.models.duffing_pendulum(**duffing.CASES[1]), duffing.PAPER_RANGES),
     "case2": (lambda: bj.models.duffing_pendulum(**duffing.CASES[2]), duffing.PAPER_RANGES),
     "double_well": (double_well, {"x": (-2.0, 2.0), "v": (-2.0, 2.0)}),
 }
@@ -60,10 +62,14 @@ def test_every_trial_gets_the_label_the_settle_test_gives_it(name):
     np.testing.assert_array_equal(on.label.values, off.label.values)
     assert list(on.attractor.values) == list(off.attractor.values)
     # A trial is captured at a judged block it could not have settled at before: never
-    # later than the test, and the pilot's trials and the uncaptured exactly as without.
+    # later than the test; the uncaptured and the pilot's trials that finished within
+    # its limit exactly as without; the pilot's others integrated again, and captured.
     assert np.all(on.blocks.values <= off.blocks.values)
-    np.testing.assert_array_equal(on.blocks.values[: defaults.CAPTURE_PILOT],
-                                  off.blocks.values[: defaults.CAPTURE_PILOT])  # fmt: skip
+    pilot, limit = slice(0, defaults.CAPTURE_PILOT), defaults.CAPTURE_PILOT_BLOCKS
+    within = off.blocks.values[pilot] <= limit
+    np.testing.assert_array_equal(on.blocks.values[pilot][within], off.blocks.values[pilot][within])
+    later = on.blocks.values[pilot][~within] < off.blocks.values[pilot][~within]
+    assert np.sum(later) > 0.5 * np.sum(~within)
     assert np.sum(on.blocks.values < off.blocks.values) == on.attrs["captured"]
 
 
@@ -135,8 +141,10 @@ def test_states_in_a_region_stay_in_it_and_converge_to_its_orbit(monkeypatch):
     path = _periods(np.concatenate(starts), model.args, 240, steps)  # 240: P divides it
     d = _wrapped(path - np.asarray(centre)[None])
     V = np.einsum("tli,lij,tlj->tl", d, np.asarray(metric), d)
-    P = np.repeat(period, 64)
-    back = (np.arange(1, 241)[:, None] % P[None]) == 0  # at the centre's phase again
+    # A region is checked on Phi^L, L a multiple of its orbit's period P of at most
+    # CAPTURE_MAP_PERIODS = 8 (here 8 for I, 2 for II): inside it again every 8 periods.
+    assert defaults.CAPTURE_MAP_PERIODS == 8
+    back = np.broadcast_to((np.arange(1, 241) % 8 == 0)[:, None], V.shape)
     assert np.all(V[back] < np.broadcast_to(np.asarray(level), V.shape)[back])
     assert np.max(np.abs(d[-1])) < 1e-4  # converged to the centre
 

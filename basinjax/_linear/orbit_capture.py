@@ -2,24 +2,33 @@
 
 A forced trial's states at the ends of its forcing periods are iterates of the
 stroboscopic map Phi. A stable orbit of period P is P fixed points x_j of Phi^P, with
-Floquet matrices M_j = dPhi^P(x_j), all |eigenvalues| < 1: V_j(z) = z' Q_j z with
-M_j' Q_j M_j - Q_j = -I falls from one P-period to the next near x_j (z: the deviation,
-angles wrapped). How near is what the nonlinear terms decide, so a level c is accepted
-only where the map itself (the run's fixed-step RK4, not its linearisation) lowers V:
-V_j(Phi^P(x_j + z)) < V_j(z) at `CAPTURE_ORBIT_SAMPLES` random points and both ends of every
-axis on each shell `CAPTURE_SHELLS` of {V_j < c}, and at points searched near the worst
-of them. c starts where the region's extent along some coordinate is `CAPTURE_EXTENT`
-and halves until it passes; the engine uses c / `CAPTURE_MARGIN`. A trial inside it at
-the end of a judged period stays inside and converges to the orbit: it is settled on
-it there, with the features of the pilot trial the orbit was refined from. The check
-samples, it does not prove: the margin, the shells and the search are why a trial
-captured would have settled on the same attractor anyway, which the tests compare
-trial by trial.
+Floquet matrices all of whose eigenvalues are inside the unit circle. The regions are
+checked on Phi^L, L a multiple of P (`_map_periods`: up to `CAPTURE_MAP_PERIODS`, so
+that the linear contraction over L is `CAPTURE_CONTRACTION` where it can be; a trial
+must converge, not come closer every period): with M_j = dPhi^L(x_j), V_j(z) = z' Q_j z
+with M_j' Q_j M_j - Q_j = -I falls from one L-period to the next near x_j (z: the
+deviation, angles wrapped). How near is what the nonlinear terms decide, so a level c
+is accepted only where the map itself (the run's fixed-step RK4, not its
+linearisation) lowers V: V_j(Phi^L(x_j + z)) < V_j(z) at `CAPTURE_ORBIT_SAMPLES`
+random points and both ends of every axis on each shell `CAPTURE_SHELLS` of
+{V_j < c}, and at points searched near the worst of them. c starts where the region's
+extent along some coordinate is `CAPTURE_EXTENT` and halves until it passes; the
+engine uses c / `CAPTURE_MARGIN`. A trial inside it at the end of a judged period
+stays inside every L periods and converges to the orbit: it is settled on it there,
+with the features of a trial settled on that orbit by the test. The check samples, it
+does not prove: the margin, the shells and the search are why a trial captured would
+have settled on the same attractor anyway, which the tests compare trial by trial.
 
-The orbits come from a pilot (`_run/pilot.py`): the run's first `CAPTURE_PILOT` trials,
-integrated without capture; each distinct stable periodic orbit they settled on is
-refined by Newton (`refine_orbit`) from the first of its trials.
+The orbits come from a pilot (`_run/pilot.py`): the run's first `CAPTURE_PILOT`
+trials, integrated without capture for at most `CAPTURE_PILOT_BLOCKS` blocks. Each
+distinct stable periodic orbit they settled on is refined by Newton (`refine_orbit`)
+from the first of its trials (whose features its trials get); the trials stopped at
+the limit that come back near their state after P periods are refined too (their
+orbit's own point, integrated by the engine until the test settles it, gives the
+features).
 """
+
+from typing import NamedTuple
 
 import equinox as eqx
 import jax
@@ -63,8 +72,8 @@ def _period(model: ODEModel, s, Y):
 
 
 class _Map:
-    """Phi^P of the run's own engine (its step, its fast functions, in float64) on a
-    fixed number of rows: one compiled period for every P, level and orbit."""
+    """Phi^L of the run's own engine (its step, its fast functions, in float64) on a
+    fixed number of rows: one compiled period for every L, level and orbit."""
 
     def __init__(self, model: ODEModel, s: Settings, rows: int):
         self.core = in_dtype(symmetry.resolve(model), np.float64)
@@ -78,6 +87,17 @@ class _Map:
         for _ in range(periods):
             Z = _period(self.core, self.s, Z)
         return np.asarray(Z)[: len(Y)]
+
+
+def _map_periods(P: int, rho: float) -> int:
+    """The forcing periods L of the map a period-P orbit's regions are checked on: the
+    least multiple of P over which its linear contraction (`rho` a P-period, the
+    slowest multiplier's modulus) is at most `CAPTURE_CONTRACTION`, but at most the
+    least multiple of P from `CAPTURE_MAP_PERIODS` on."""
+    m, most = 1, -(-defaults.CAPTURE_MAP_PERIODS // P)
+    while rho**m > defaults.CAPTURE_CONTRACTION and m < most:
+        m += 1
+    return m * P
 
 
 def _rows(dim: int) -> int:
@@ -142,23 +162,40 @@ def _contracts(phi: _Map, x, Q, P: int, c: float) -> bool:
     return bool(np.all(ratio < 1))
 
 
-def _level(phi: _Map, x, Q, P: int) -> float | None:
-    """The level the ladder picks, or one of the `CAPTURE_RETRIES` halvings below it,
-    whose shells pass `_contracts` (the first that does); None if none."""
-    extent = np.sqrt(np.diag(np.linalg.inv(Q)))  # of {V < 1} along each coordinate
-    c0 = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
-    j = _ladder(phi, x, Q, P, c0)
-    for k in range(defaults.CAPTURE_RETRIES if j is not None else 0):
-        c = c0 / 2.0 ** (j + k)
-        if _contracts(phi, x, Q, P, c):
-            return c
+def _metric(M: np.ndarray, m: int) -> np.ndarray:
+    """Q with (M^m)' Q M^m - Q = -I: V = z' Q z falls on Phi^(mP) near the orbit's
+    point whose P-period Floquet matrix is M."""
+    import scipy.linalg  # here: off `import basinjax`
+
+    Mm = np.linalg.matrix_power(M, m)
+    Q = scipy.linalg.solve_discrete_lyapunov(Mm.T, np.eye(len(M)))
+    return (Q + Q.T) / 2
+
+
+def _level(phi: _Map, x, M, P: int, rho: float) -> tuple[float, np.ndarray] | None:
+    """(level, metric) of the region at the orbit's point `x` (P-period Floquet matrix
+    `M`, slowest multiplier `rho`), on Phi^P or on Phi^L (`_map_periods`): the ladder
+    picks a level for each, the wider region (its volume's radius) is checked first;
+    its level, or one of the `CAPTURE_RETRIES` halvings below it, whose shells pass
+    `_contracts` (the first that does); None if none."""
+    options = []
+    for L in dict.fromkeys((P, _map_periods(P, rho))):
+        Q = _metric(M, L // P)
+        extent = np.sqrt(np.diag(np.linalg.inv(Q)))  # of {V < 1} along each coordinate
+        c0 = float(np.min(defaults.CAPTURE_EXTENT / extent) ** 2)
+        j = _ladder(phi, x, Q, L, c0)
+        if j is not None:
+            c = c0 / 2.0**j
+            options.append((np.sqrt(c) * np.linalg.det(Q) ** (-0.5 / len(x)), L, Q, c))
+    for _, L, Q, c in sorted(options, key=lambda o: -o[0]):
+        for k in range(defaults.CAPTURE_RETRIES):
+            if _contracts(phi, x, Q, L, c / 2.0**k):
+                return c / 2.0**k, Q
     return None
 
 
 def _orbit_points(phi: _Map, orbit) -> tuple[list, list]:
     """The orbit's P points on the section and the Floquet matrix of Phi^P at each."""
-    import scipy.linalg  # here: off `import basinjax`
-
     P, dim = orbit.period, len(orbit.state)
     points, steps = [np.asarray(orbit.state)], []
     for _ in range(P):  # dPhi at each point, and the next point
@@ -166,32 +203,67 @@ def _orbit_points(phi: _Map, orbit) -> tuple[list, list]:
         z, D, _, _ = floquet._forced_period(core, s.engine, points[-1], points[-1], np.eye(dim))
         steps.append(np.asarray(D))
         points.append(phi.lay.wrap(np.asarray(z)))
-    metrics = []
+    floquets = []
     for j in range(P):
         M = np.eye(dim)
         for i in range(P):
             M = steps[(j + i) % P] @ M
-        Q = scipy.linalg.solve_discrete_lyapunov(M.T, np.eye(dim))
-        metrics.append((Q + Q.T) / 2)
-    return points[:P], metrics
+        floquets.append(M)
+    return points[:P], floquets
 
 
-def _near(lay: Layout, Y: np.ndarray, points: list) -> np.ndarray:
-    """Which rows of `Y` (row, state) are within `CAPTURE_SAME` of one of `points`."""
-    return np.any([np.max(np.abs(lay.wrap(Y - x)), axis=1) < defaults.CAPTURE_SAME
-                   for x in points], axis=0)  # fmt: skip
+def _distance(lay: Layout, Y: np.ndarray, points: list) -> np.ndarray:
+    """Each row of `Y` (row, state): its distance to the nearest of `points` (max
+    over coordinates, angles wrapped)."""
+    return np.min([np.max(np.abs(lay.wrap(Y - x)), axis=1) for x in points], axis=0)
 
 
-@float64
-def regions(model: ODEModel, s: Settings, rows, dtype) -> tuple[Capture, dict]:
-    """(a `Capture` of `CAPTURE_REGIONS` regions, padded with empty ones; a dict that
-    describes them) around the stable periodic orbits the pilot's finished `rows`
-    (`pool.Finished`, on the host) settled on: each refined from the first trial not
-    near an orbit found before, at most `CAPTURE_REGIONS` tries."""
+def _mapped(phi: _Map, Y: np.ndarray, periods: int) -> np.ndarray:
+    """`phi` on any number of rows (in evaluations of its fixed row count)."""
+    return np.concatenate([phi(Y[i : i + phi.rows], periods) for i in range(0, len(Y), phi.rows)])
+
+
+def _returns(phi: _Map, Y: np.ndarray, max_period: int) -> tuple[np.ndarray, np.ndarray]:
+    """(how far each row of `Y` comes back, at which P) over P = 1..`max_period`
+    forcing periods: the smallest P whose return is within twice the best one's."""
+    Z, far = Y, []
+    for _ in range(max_period):
+        Z = _mapped(phi, Z, 1)
+        far.append(np.max(np.abs(phi.lay.wrap(Z - Y)), axis=1))
+    far = np.nan_to_num(np.array(far), nan=np.inf)  # (P, row)
+    best = far.min(axis=0)
+    return best, 1 + np.argmax(far <= 2 * best[None], axis=0)
+
+
+class _Found(NamedTuple):
+    """An orbit a region is built around: where its features come from (a row of the
+    pilot's trials, or of its own points' integration), its points and their P-period
+    Floquet matrices, how
+    many of the pilot's trials it is the orbit of, its slowest multiplier."""
+
+    source: int
+    points: list
+    floquets: list
+    count: int
+    rho: float
+
+
+def _orbit(model: ODEModel, s: Settings, phi: _Map, guess, period: int):
+    """(points, Floquet matrices, slowest multiplier) of the stable orbit Newton refines from
+    `guess`, or None."""
+    orbit = floquet.refine_orbit(model, guess, period, settings=s)
+    if not (orbit.converged and orbit.stable) or np.max(np.abs(orbit.multipliers)) >= 1:
+        return None
+    return (*_orbit_points(phi, orbit), float(np.max(np.abs(orbit.multipliers))))
+
+
+def _from_settled(model, s, phi: _Map, rows) -> tuple[list, np.ndarray]:
+    """The orbits of the pilot's settled periodic trials, each refined from the first
+    trial not on an orbit found before (at most `CAPTURE_REGIONS` tries), and the
+    ones whose trials settle by the test later than `min_blocks` allows."""
     from .._status import Status
 
     lay = Layout.of(model)
-    phi = _Map(model, s, _rows(model.dim))
     period = np.asarray(rows.features.disc["period"])
     which = np.flatnonzero((np.asarray(rows.status) == Status.SETTLED) & (period > 0))
     Y = np.asarray(rows.final, np.float64)[which]
@@ -201,27 +273,87 @@ def regions(model: ODEModel, s: Settings, rows, dtype) -> tuple[Capture, dict]:
         if owner[pos] != -1 or tries >= defaults.CAPTURE_REGIONS:
             continue
         i, tries, owner[pos] = which[pos], tries + 1, -2
-        orbit = floquet.refine_orbit(model, Y[pos], int(period[i]), settings=s)
-        if not (orbit.converged and orbit.stable) or np.max(np.abs(orbit.multipliers)) >= 1:
+        orbit = _orbit(model, s, phi, Y[pos], int(period[i]))
+        if orbit is None:
             continue
-        points, metrics = _orbit_points(phi, orbit)
-        near = _near(lay, Y, points) & (owner == -1)
-        near[pos] = _near(lay, Y[pos : pos + 1], points)[0]
-        if not near[pos]:
+        near = (_distance(lay, Y, orbit[0]) < defaults.CAPTURE_SAME) & (owner == -1)
+        if not _distance(lay, Y[pos : pos + 1], orbit[0])[0] < defaults.CAPTURE_SAME:
             continue  # Newton went to another orbit than the trial's
+        near[pos] = True
         owner[near] = len(found)
-        found.append((i, points, metrics))
-    counts = np.bincount(owner[owner >= 0], minlength=len(found))
+        found.append(_Found(int(i), orbit[0], orbit[1], int(near.sum()), orbit[2]))
     # Where the orbit's trials settle by the test about as soon as they may finish
     # (`min_blocks`), a region would settle none sooner: not worth its check.
     blocks = np.asarray(rows.blocks)[which]
-    slow = [np.mean(blocks[owner == o]) > s.min_blocks + s.judge_every for o in range(len(found))]
+    slow = np.array([np.mean(blocks[owner == o]) > s.min_blocks + s.judge_every
+                     for o in range(len(found))], bool)  # fmt: skip
+    return found, slow
+
+
+def _from_stopped(model, s, phi: _Map, Y: np.ndarray, found: list) -> list:
+    """(guess, period, points, Floquet matrices, count, rho) of the stable orbits the pilot's
+    stopped trials (last states `Y`) are slowly approaching: a trial that comes back
+    within `CAPTURE_RETURN` after P periods is refined by Newton, those near an orbit
+    known already skipped (near: within twice its return over 1 - rho, the distance a
+    linear contraction by rho leaves, at most `CAPTURE_NEAR`, plus `CAPTURE_SAME`);
+    at most `CAPTURE_REGIONS` tries, the best returning first."""
+    lay = Layout.of(model)
+    back, period = _returns(phi, Y, s.max_period)
+    owned = np.zeros(len(Y), bool)
+
+    def near(points, rho):
+        reach = np.minimum(2 * back / (1 - rho), defaults.CAPTURE_NEAR) + defaults.CAPTURE_SAME
+        return _distance(lay, Y, points) < reach
+
+    for f in found:
+        owned |= near(f.points, f.rho)
+    new, tries = [], 0
+    for u in np.argsort(back, kind="stable"):
+        if back[u] >= defaults.CAPTURE_RETURN or tries >= defaults.CAPTURE_REGIONS:
+            break
+        if owned[u]:
+            continue
+        tries += 1
+        # A spiralling approach comes back closest after a multiple of the orbit's
+        # period (complex multipliers): its divisors are tried first.
+        for P in (d for d in range(1, int(period[u]) + 1) if period[u] % d == 0):
+            orbit = _orbit(model, s, phi, Y[u], P)
+            if orbit is not None and near(orbit[0], orbit[2])[u]:
+                mine = near(orbit[0], orbit[2]) & ~owned
+                owned |= mine
+                new.append((orbit[0][0], P, *orbit[:2], int(mine.sum()), orbit[2]))
+                break
+    return new
+
+
+@float64
+def regions(model: ODEModel, s: Settings, rows, dtype, *, stopped=None, settle=None
+            ) -> tuple[Capture, dict]:  # fmt: skip
+    """(a `Capture` of `CAPTURE_REGIONS` regions, padded with empty ones; a dict that
+    describes them) around the stable periodic orbits of the pilot: those its finished
+    `rows` (`pool.Finished`, on the host) settled on, and those its `stopped` trials
+    (rows at the pilot's block limit) are approaching, whose features are those of
+    the orbit's own point integrated by `settle` (states -> `Finished` rows, in index
+    order, as the run's engine gives them)."""
+    from .._status import Status
+
+    phi = _Map(model, s, _rows(model.dim))
+    found, slow = _from_settled(model, s, phi, rows)
     stable = len(found)
-    found, counts = (
-        [f for f, w in zip(found, slow, strict=True) if w],
-        counts[np.asarray(slow, bool)],
-    )
-    cap, about = _assembled(phi, rows, found, counts, dtype)
+    found = [f for f, w in zip(found, slow, strict=True) if w]
+    new = []
+    if stopped is not None and int(stopped.count) and settle is not None:
+        new = _from_stopped(model, s, phi, np.asarray(stopped.final, np.float64), found)
+    sources = rows
+    if new:  # the orbits' own points, settled by the test: the features of their trials
+        own = settle(np.array([n[0] for n in new]))
+        period = np.asarray(own.features.disc["period"])
+        ok = (np.asarray(own.status) == Status.SETTLED) & (period == [n[1] for n in new])
+        stable += len(new)
+        found += [_Found(len(rows.idx) + j, *n[2:]) for j, n in enumerate(new) if ok[j]]
+        sources = jax.tree.map(lambda a, b: np.concatenate([np.asarray(a), np.asarray(b)]),
+                               rows._replace(count=None), own._replace(count=None))  # fmt: skip
+    cap, about = _assembled(phi, sources, found, dtype)
     if not about["capture_orbit_count"]:
         why = ("no stable periodic orbit among the pilot's trials" if not stable else
                "its orbits' trials settle at min_blocks already" if not found else
@@ -230,31 +362,33 @@ def regions(model: ODEModel, s: Settings, rows, dtype) -> tuple[Capture, dict]:
     return cap, about
 
 
-def _assembled(phi: _Map, rows, found, counts, dtype) -> tuple[Capture, dict]:
+def _assembled(phi: _Map, rows, found: list, dtype) -> tuple[Capture, dict]:
     """The verified regions of the orbits `found`, most visited first (ties: the
-    first found), as a `Capture`."""
+    first found), as a `Capture`; `rows`: the features' sources."""
     K, dim = defaults.CAPTURE_REGIONS, rows.final.shape[1]
     centre, metric = np.zeros((K, dim)), np.zeros((K, dim, dim))
     level, owner = np.zeros(K), np.zeros(K, int)
     k, verified = 0, []
-    for o in np.argsort(-np.asarray(counts), kind="stable"):
-        i, points, metrics = found[o]
-        P = len(points)
+    for o in np.argsort(-np.array([f.count for f in found], int), kind="stable"):
+        f = found[o]
+        P = len(f.points)
         if k + P > K:
             continue
-        levels = [_level(phi, x, Q, P) for x, Q in zip(points, metrics, strict=True)]
-        if any(c is None for c in levels):
+        got = [_level(phi, x, M, P, f.rho) for x, M in zip(f.points, f.floquets, strict=True)]
+        if any(g is None for g in got):
             continue
-        for x, Q, c in zip(points, metrics, levels, strict=True):
-            centre[k], metric[k], level[k], owner[k] = x, Q, c / defaults.CAPTURE_MARGIN, i
+        for x, (c, Q) in zip(f.points, got, strict=True):
+            centre[k], metric[k], level[k], owner[k] = x, Q, c / defaults.CAPTURE_MARGIN, f.source
             k += 1
-        verified.append((int(i), P, min(levels)))
-    features = jax.tree.map(lambda a: np.asarray(a)[owner], rows.features)
+        verified.append((f.source, P, min(c for c, _ in got)))
     blank = record.blank(jax.tree.map(lambda a: jax.ShapeDtypeStruct(a.shape[1:], a.dtype),
                                       rows.features), (K,))  # fmt: skip
     used = np.arange(K) < k
-    features = jax.tree.map(lambda f, b: np.where(record.lead(used, f.ndim), f, b), features, blank)
-    cap = Capture(centre.astype(dtype), metric.astype(dtype), level.astype(dtype), features)
+    if k:  # (the pilot may have finished no trial, and found no orbit)
+        features = jax.tree.map(lambda a: np.asarray(a)[owner], rows.features)
+        pick = lambda f, b: np.where(record.lead(used, f.ndim), f, b)  # noqa: E731
+        blank = jax.tree.map(pick, features, blank)
+    cap = Capture(centre.astype(dtype), metric.astype(dtype), level.astype(dtype), blank)
     about = {
         "capture": f"on: {len(verified)} orbits, {k} regions",
         "capture_orbit_count": len(verified),

@@ -3,14 +3,14 @@
 A forced model's trials on a slowly attracting periodic orbit spend most of their
 blocks waiting for the settle test (Case 1's period-1 orbit, multiplier 0.964 a
 period: ~290 blocks a trial). The run's first `CAPTURE_PILOT` trials are integrated
-without capture; the stable orbits they settled on get verified regions
-(`_linear/orbit_capture.py`), and every other trial is settled once it is inside one.
-The pilot's trials are always integrated the same way and are the same trials, so a
-run's result depends on its seed, n and settings alone, with a store, a cluster or
-neither. The run waits for the pilot's slowest trial, which costs most where nothing
-is captured (a chaotic model's trials are observed for 1,400 blocks): so only runs of
-at least `CAPTURE_MIN_TRIALS` trials have a pilot, where that wait is at most ~1/8 of
-the run.
+without capture for at most `CAPTURE_PILOT_BLOCKS` blocks each; the stable orbits
+they settled on, and those their stopped trials are approaching, get verified
+regions (`_linear/orbit_capture.py`), and every other trial, the stopped ones
+integrated again from their start, is settled once it is inside one. The pilot's
+trials are always integrated the same way and are the same trials, so a run's result
+depends on its seed, n and settings alone, with a store, a cluster or neither. Only
+runs of at least `CAPTURE_MIN_TRIALS` trials have a pilot: checking the regions costs
+a fixed time (0.4 s for Case 1's three), which a small run does not win back.
 """
 
 import dataclasses
@@ -24,6 +24,7 @@ from .._engine.pool import Finished
 from .._linear import orbit_capture
 from .._model import ODEModel
 from .._settings import Settings
+from .._status import Status
 from .workers import Job, queue_length, queues_of, run_local
 
 
@@ -51,36 +52,64 @@ def _joined(parts: list) -> Finished:
     return joined._replace(count=np.int32(len(order)))
 
 
+def blocks(s: Settings) -> int:
+    """The blocks a pilot's trial runs at most (`CAPTURE_PILOT_BLOCKS`, a multiple of
+    the judging, at least twice `min_blocks`, at most `max_blocks`)."""
+    B = max(defaults.CAPTURE_PILOT_BLOCKS, 2 * s.min_blocks)
+    return min(-(-B // s.judge_every) * s.judge_every, s.max_blocks)
+
+
+def _integrated(job: Job, queues, devices, collect, y0_all=None, ahead=None) -> Finished:
+    """The trials of `queues` through the run's engine, their rows in index order."""
+    parts: list = []
+    run_local(job, iter(queues), devices, y0_all=y0_all, take=lambda out: parts.append(out) or 0,
+              bar=_Quiet(), collect=collect, ahead=ahead)  # fmt: skip
+    return _joined(parts)
+
+
 def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take, bar,
         collect, ahead) -> tuple[Job, dict, Iterator]:  # fmt: skip
     """Integrate the pilot (on the run's workers, compiling the engine the run then
-    uses), hand its trials that are not stored yet to `take`, and return the run's
-    job with the verified regions as its capture, a description of them, and the
-    queues of the rest (the trials after the pilot, in equal queues). An
-    interrupt during the pilot keeps none of its trials (a resumed run integrates the
-    pilot again in any case). With a Dask client the pilot runs here, on this
-    process's devices, before the cluster's tasks."""
-    m = defaults.CAPTURE_PILOT
+    uses) for at most `blocks(s)` blocks a trial, hand its finished trials that are not
+    stored yet to `take`, and return the run's job with the verified regions as its
+    capture, a description of them, and the queues of the rest (every trial not
+    finished: the pilot's stopped ones again from their start, then the others, in
+    equal queues). An interrupt during the pilot keeps none of its trials (a resumed
+    run integrates the pilot again in any case). With a Dask client the pilot runs
+    here, on this process's devices, before the cluster's tasks."""
+    m, B = defaults.CAPTURE_PILOT, blocks(s)
 
     def compile_ahead():  # the map the regions are checked on, then the run's own
         orbit_capture.prepare(model, s)
         if ahead is not None:
             ahead()
 
-    job = dataclasses.replace(job, capture=orbit_capture.empty(model, shapes, job.dtype))
-    parts: list = []
+    empty = orbit_capture.empty(model, shapes, job.dtype)
+    pilot = dataclasses.replace(job, capture=empty, limit=B)
     queues = np.array_split(np.arange(m), max(len(devices), -(-m // job.queue)))
-    run_local(job, iter(queues), devices, y0_all=y0_all, take=lambda out: parts.append(out) or 0,
-              bar=_Quiet(), collect=collect, ahead=compile_ahead)  # fmt: skip
-    rows = _joined(parts)
-    cap, about = orbit_capture.regions(model, s, rows, job.dtype)
-    keep = np.isin(rows.idx, collect.done.pending(0, m))  # not in the store already
+    rows = _integrated(pilot, queues, devices, collect, y0_all, ahead=compile_ahead)
+    stopped = (np.asarray(rows.status) == Status.UNRESOLVED) & (np.asarray(rows.blocks) >= B)
+    stopped &= B < s.max_blocks  # at `max_blocks` a trial is unresolved in any case
+
+    def settle(states: np.ndarray) -> Finished:  # orbits' own points: their features
+        at = lambda full: states[np.minimum(full, len(states) - 1)]  # noqa: E731
+        own = dataclasses.replace(pilot, initial=at)
+        return _integrated(own, [np.arange(len(states))], devices[:1], collect)
+
+    finished, cut = _subset(rows, ~stopped), _subset(rows, stopped)
+    cap, about = orbit_capture.regions(model, s, finished, job.dtype, stopped=cut, settle=settle)
+    keep = np.isin(finished.idx, collect.done.pending(0, m))  # not in the store already
     if keep.any():
-        part = jax.tree.map(lambda a: a[keep], rows._replace(count=None))
-        bar.update(take(part._replace(count=np.int32(keep.sum()))))
-    rest = queue_length(s.chunk_size, collect.done.n - m, len(devices), job.lanes)
+        bar.update(take(_subset(finished, keep)))
+    pending = collect.done.n - collect.done.count()
+    rest = queue_length(s.chunk_size, max(pending, 1), len(devices), job.lanes)
     job = dataclasses.replace(job, capture=cap, queue=rest)
-    return job, about, queues_of(collect.done, job.queue, start=m)
+    return job, about, queues_of(collect.done, job.queue)
+
+
+def _subset(rows: Finished, keep: np.ndarray) -> Finished:
+    part = jax.tree.map(lambda a: a[keep], rows._replace(count=None))
+    return part._replace(count=np.int32(np.sum(keep)))
 
 
 class _Quiet:

@@ -30,7 +30,8 @@ class Job:
     length every queue's arrays are padded to) come from the settings, not from the
     number of trials, so runs of any n reuse one compiled engine; `queue` (trials per
     queue) splits the work evenly between the workers. `capture`: a verified region
-    around a known fixed point (`_engine/capture`), or None."""
+    around a known fixed point (`_engine/capture`), or None. `limit`: trials stop,
+    unresolved, after this many blocks (a pilot's: `Queue.limit`); None: `max_blocks`."""
 
     model: ODEModel
     engine: EngineSettings
@@ -40,6 +41,7 @@ class Job:
     width: int
     dtype: Any
     capture: Capture | None = None
+    limit: int | None = None
 
 
 def pow2_at_least(n: int) -> int:
@@ -74,7 +76,8 @@ def padded(job: Job, idx: np.ndarray):
     full = np.zeros(job.width, np.int64)
     full[: len(idx)] = idx
     y0 = job.initial(full).astype(job.dtype)
-    return engine.Queue(full.astype(np.int32), y0, np.int32(len(idx)))
+    limit = job.engine.max_blocks if job.limit is None else job.limit
+    return engine.Queue(full.astype(np.int32), y0, np.int32(len(idx)), np.int32(limit))
 
 
 def _calls(job: Job, pool, queue, flush: bool, device=None, stop=None):
