@@ -610,7 +610,7 @@ give the orbits they approach (Newton from them). Without the limit the run wait
 the pilot's slowest trial: Case 1's orbit I settles by the test in 248-312 blocks,
 a chaotic model's trials are observed for 1,400. At 96 the orbits whose trials settle
 fast have settled (the features of a real trial), and a trial on a slow one (Case 1's
-orbit I, multiplier 0.964 a period) is within ~0.03 of its start's distance."""
+orbit I, multiplier 0.964 a period) is at ~0.03 of its starting distance from it."""
 
 CAPTURE_RETURN = 1e-2
 """A pilot's stopped trial whose state comes back within this (max over coordinates,
@@ -618,9 +618,12 @@ angles wrapped) after P forcing periods is near a period-P orbit: Newton is trie
 it. Chaotic and transient trials do not come back, and cost no Newton."""
 
 CAPTURE_NEAR = 0.1
-"""The farthest a stopped trial may be from an orbit and still count as approaching
-it (its return over 1 - rho bounds the distance a contraction by rho leaves, capped
-here): such trials need no Newton of their own."""
+"""The farthest a pilot's stopped trial may be from an orbit found already and count
+as approaching it without a Newton of its own (`_linear/orbit_capture._approaching`:
+twice the distance the orbit's linearisation gives from the trial's return, at most
+this). Uncapped, a trial coming back within 1e-2 near an orbit of multiplier 0.977
+reached ~0.9, and Case 2's two symmetric period-1 orbits were counted as one. A
+trial beyond it that finds the known orbit again costs one Newton."""
 
 CAPTURE_MIN_TRIALS = 8 * CAPTURE_PILOT
 """The fewest trials of a run with a pilot (and orbit capture). Its cost is fixed: the

@@ -40,7 +40,7 @@ def pool_rate(s: bj.Settings) -> float:
     rng = np.random.default_rng(0)
     qy, qidx = rng.uniform(-1, 1, (QUEUE, 4)), np.arange(QUEUE, dtype=np.int32)
     lanes = pool.empty_pool(MODEL, s.engine, s.lanes, np.float64)
-    queue = pool.Queue(qidx, qy, jnp.asarray(QUEUE))
+    queue = pool.Queue(qidx, qy, jnp.asarray(QUEUE), np.int32(s.max_blocks))
 
     def call(lanes, qpos):
         return pool.run_queue(

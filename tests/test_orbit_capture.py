@@ -10,13 +10,15 @@ from points inside Case 1's regions.
 import math
 
 import diffrax
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
 import basinjax as bj
 from basinjax import defaults
-from basinjax._linear import orbit_capture
+from basinjax._linear import orbit_capture, pilot_orbits
+from basinjax._run.pilot import blocks
 from basinjax.models import duffing
 
 from .systems import UEDA_RANGES, ueda
@@ -65,11 +67,11 @@ def test_every_trial_gets_the_label_the_settle_test_gives_it(name):
     # later than the test; the uncaptured and the pilot's trials that finished within
     # its limit exactly as without; the pilot's others integrated again, and captured.
     assert np.all(on.blocks.values <= off.blocks.values)
-    pilot, limit = slice(0, defaults.CAPTURE_PILOT), defaults.CAPTURE_PILOT_BLOCKS
+    pilot, limit = slice(0, defaults.CAPTURE_PILOT), blocks(model.settings or bj.Settings())
     within = off.blocks.values[pilot] <= limit
     np.testing.assert_array_equal(on.blocks.values[pilot][within], off.blocks.values[pilot][within])
     later = on.blocks.values[pilot][~within] < off.blocks.values[pilot][~within]
-    assert np.sum(later) > 0.5 * np.sum(~within)
+    assert np.any(~within) and np.sum(later) > 0.5 * np.sum(~within)
     assert np.sum(on.blocks.values < off.blocks.values) == on.attrs["captured"]
 
 
@@ -141,9 +143,10 @@ def test_states_in_a_region_stay_in_it_and_converge_to_its_orbit(monkeypatch):
     path = _periods(np.concatenate(starts), model.args, 240, steps)  # 240: P divides it
     d = _wrapped(path - np.asarray(centre)[None])
     V = np.einsum("tli,lij,tlj->tl", d, np.asarray(metric), d)
-    # A region is checked on Phi^L, L a multiple of its orbit's period P of at most
-    # CAPTURE_MAP_PERIODS = 8 (here 8 for I, 2 for II): inside it again every 8 periods.
-    assert defaults.CAPTURE_MAP_PERIODS == 8
+    # A region is checked on Phi^L, L = P or a multiple of P up to CAPTURE_MAP_PERIODS
+    # = 8: here I (P = 1) has L = 1 or 8, II (P = 2, contracting by 0.749 in 2 periods,
+    # under CAPTURE_CONTRACTION) L = 2; each divides 8: inside again every 8 periods.
+    assert defaults.CAPTURE_MAP_PERIODS == 8 and defaults.CAPTURE_CONTRACTION >= 0.75
     back = np.broadcast_to((np.arange(1, 241) % 8 == 0)[:, None], V.shape)
     assert np.all(V[back] < np.broadcast_to(np.asarray(level), V.shape)[back])
     assert np.max(np.abs(d[-1])) < 1e-4  # converged to the centre
@@ -229,3 +232,52 @@ def test_the_pilot_s_trials_are_taken_in_index_order_whatever_order_they_finishe
     np.testing.assert_array_equal(rows.blocks, np.arange(40) + 48)
     np.testing.assert_array_equal(rows.features["f"], np.arange(40) * 0.5)
     assert int(rows.count) == 40
+
+
+def _forced_linear(t, y, a):
+    x, v = y
+    return jnp.stack([v, -a["c"] * v - a["k"] * x + a["F"] * jnp.cos(t)])
+
+
+def test_stopped_trials_on_one_slow_orbit_give_that_orbit_once():
+    """x'' + c x' + 4 x = F cos t: one periodic orbit, known in closed form, whose
+    multipliers have modulus exp(-c pi) = 0.98 a period; states 0.05-0.24 from it
+    (beyond `CAPTURE_NEAR` of one another) as the pilot's stopped trials."""
+    c, k, F = -math.log(0.98) / math.pi, 4.0, 0.3
+    model = bj.ODEModel(_forced_linear, ("x", "v"), args={"c": c, "k": k, "F": F},
+                        period=2 * math.pi, name="forced linear")  # fmt: skip
+    s = model.settings or bj.Settings()
+    A, delta = F / math.hypot(k - 1, c), math.atan2(c, k - 1)
+    orbit = np.array([A * math.cos(delta), A * math.sin(delta)])  # x_p(t) = A cos(t - delta)
+    rng = np.random.default_rng(1)
+    u = rng.normal(size=(21, 2))
+    Y = orbit + np.linspace(0.05, 0.24, 21)[:, None] * u / np.max(np.abs(u), axis=1, keepdims=True)
+    phi = orbit_capture._Map(model, s, orbit_capture._rows(2))
+    with jax.enable_x64(True):
+        found = pilot_orbits.from_stopped(model, s, phi, Y, [])
+        again = pilot_orbits._least(model, s, phi, pilot_orbits._orbit(model, s, phi, orbit, 2))
+    assert len(found) == 1 and len(found[0].points) == 1
+    # RK4 at 64 steps a period: the discrete orbit is within ~1e-7 of the exact one.
+    np.testing.assert_allclose(found[0].points[0], orbit, atol=1e-6)
+    assert abs(found[0].rho - 0.98) < 1e-3
+    assert len(again[0]) == 1  # found at twice its period, refined at its own
+    np.testing.assert_allclose(again[0][0], found[0].points[0], atol=1e-9)
+
+
+def test_a_run_with_a_pilot_on_a_dask_cluster_is_the_local_run():
+    distributed = pytest.importorskip("dask.distributed")
+    model = bj.models.duffing_pendulum(**duffing.CASES[1])
+    kw = {"seed": 5, "progress": False, "linear_stability": False}
+    n = defaults.CAPTURE_PILOT + 300
+    local = bj.basin_stability(model, duffing.PAPER_RANGES, n, **kw)
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None
+        ) as cluster,  # fmt: skip
+        distributed.Client(cluster) as client,
+    ):
+        remote = bj.basin_stability(model, duffing.PAPER_RANGES, n, client=client, **kw)
+    assert local.attrs["captured"] > 0
+    for v in ("label", "blocks", "status"):
+        np.testing.assert_array_equal(remote[v].values, local[v].values, err_msg=v)
+    assert remote.attrs["capture"] == local.attrs["capture"]

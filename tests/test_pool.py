@@ -20,7 +20,8 @@ def test_refill_gives_idle_lanes_the_next_trials_in_lane_order():
         p = pool.empty_pool(_model(), s, 16, np.float64)
         busy = rng.random(16) < 0.5
         p = p._replace(idx=np.where(busy, 100 + np.arange(16), -1).astype(np.int32))
-        queue = pool.Queue(np.arange(32, dtype=np.int32) + 1000, rng.normal(size=(32, 2)), 9)
+        idx = np.arange(32, dtype=np.int32) + 1000
+        queue = pool.Queue(idx, rng.normal(size=(32, 2)), 9, s.max_blocks)
         for qpos in (0, 5, 9):
             new, q1 = jax.jit(pool.refill)(p, queue, jnp.int32(qpos))
             # reference: walk the lanes, each idle one takes the next real trial

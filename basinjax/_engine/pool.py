@@ -76,13 +76,13 @@ def _diverged(lay: Layout, y, bound):
 class Queue(NamedTuple):
     """Trials waiting for a lane: global indices and initial states (padded to a fixed
     length), and how many are real. `limit`: the blocks after which a trial stops,
-    unresolved, where fewer than `max_blocks` (a pilot's, `_run/pilot.py`); a value,
-    not a setting, so it compiles nothing more."""
+    unresolved (`max_blocks`, or fewer: a pilot's, `_run/pilot.py`); a value, not a
+    setting, so it compiles nothing more."""
 
     idx: Int[Array, " queue"]
     y0: Float[Array, "queue state"]
     count: Int[Array, ""]
-    limit: Int[Array, ""] | None = None  # None: `max_blocks`
+    limit: Int[Array, ""]
 
 
 class Verdict(NamedTuple):
@@ -219,14 +219,14 @@ def write(out: Finished, done, rows: Finished) -> Finished:
     return fields._replace(count=out.count + jnp.sum(done, dtype=jnp.int32))
 
 
-def _status(lay: Layout, s: EngineSettings, pool: Pool, v: Verdict, k, y, limit):
+def _status(lay: Layout, s: EngineSettings, pool: Pool, v: Verdict, k, y, *, limit):
     """(done, status) of every lane after a block (`limit`: `Queue.limit`)."""
     diverged = jax.vmap(lambda y: _diverged(lay, y, s.divergence_bound))(y)
     settled = v.settled & (k >= s.min_blocks) & ~diverged
     # A trial the settle test passes is never irregular, even before `min_blocks`
     # (it waits to finish as settled); nothing finishes before `min_blocks`.
     irregular = v.irregular & ~v.settled & (k >= s.min_blocks) & ~diverged
-    stop = s.max_blocks if limit is None else jnp.minimum(limit, s.max_blocks)
+    stop = jnp.minimum(limit, s.max_blocks)
     done = (pool.idx >= 0) & (settled | irregular | diverged | (k >= stop))
     status = jnp.where(
         diverged,
@@ -257,7 +257,7 @@ def _block(model: ODEModel, s: EngineSettings, queue: Queue, blank: Features, ca
     v, acc = jax.lax.cond(judged, judge, ft.partial(no_verdict, blank), ring, pool.acc, k, slot)
     if cap is not None:
         v = captured(lay, cap, v, y, judged)
-    done, status = _status(lay, s, pool, v, k, y, queue.limit)
+    done, status = _status(lay, s, pool, v, k, y, limit=queue.limit)
     rows = Finished(pool.idx, status.astype(jnp.int32), k, v.features, y, None)
     out = jax.lax.cond(jnp.any(done), write, lambda out, *_: out, out, done, rows)
     clock = (pool.clock + 1) % (J * W)

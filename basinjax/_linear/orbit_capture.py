@@ -28,8 +28,6 @@ orbit's own point, integrated by the engine until the test settles it, gives the
 features).
 """
 
-from typing import NamedTuple
-
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -44,7 +42,7 @@ from .._identify import record, symmetry
 from .._identify.record import Layout
 from .._model import ODEModel
 from .._settings import Settings
-from . import floquet
+from . import floquet, pilot_orbits
 from .capture import _directions
 
 _SEED = 20261222  # fixed: the same regions for the same orbits
@@ -113,9 +111,9 @@ def prepare(model: ODEModel, s: Settings) -> None:
     phi(np.zeros((1, model.dim)), 1)
 
 
-def _ratios(phi: _Map, x, Q, P: int, Z) -> np.ndarray:
-    """V(Phi^P(x + z)) / V(z) at the deviations `Z` (row, state)."""
-    d = phi.lay.wrap(phi(x[None] + Z, P) - x[None])
+def _ratios(phi: _Map, x, Q, L: int, Z) -> np.ndarray:
+    """V(Phi^L(x + z)) / V(z) at the deviations `Z` (row, state)."""
+    d = phi.lay.wrap(phi(x[None] + Z, L) - x[None])
     return np.einsum("li,ij,lj->l", d, Q, d) / np.einsum("li,ij,lj->l", Z, Q, Z)
 
 
@@ -124,7 +122,7 @@ def _on_shells(Z1, levels) -> np.ndarray:
     return np.concatenate([Z1 * np.sqrt(c) for c in levels])
 
 
-def _ladder(phi: _Map, x, Q, P: int, c0: float) -> int | None:
+def _ladder(phi: _Map, x, Q, L: int, c0: float) -> int | None:
     """The first rung j of the levels c0 / 2^j such that the map lowers V on the shell
     of every rung from j down (the whole region {V < c0 / 2^j}: on a map, V falling on
     its boundary alone would not keep a trial inside), at a few random points each,
@@ -132,18 +130,18 @@ def _ladder(phi: _Map, x, Q, P: int, c0: float) -> int | None:
     rungs = _RUNGS
     Z1 = _directions(Q, phi.rows // rungs - 2 * len(Q))
     levels = c0 / 2.0 ** np.arange(rungs)
-    ok = (_ratios(phi, x, Q, P, _on_shells(Z1, levels)) < 1).reshape(rungs, -1).all(axis=1)
+    ok = (_ratios(phi, x, Q, L, _on_shells(Z1, levels)) < 1).reshape(rungs, -1).all(axis=1)
     span = len(defaults.CAPTURE_SHELLS)
     return next((j for j in range(rungs - span + 1) if ok[j:].all()), None)
 
 
-def _contracts(phi: _Map, x, Q, P: int, c: float) -> bool:
+def _contracts(phi: _Map, x, Q, L: int, c: float) -> bool:
     """Whether the map lowers V on every shell of {V < c}: at `CAPTURE_ORBIT_SAMPLES`
     points in all and both ends of every axis, then near the worst of each shell."""
     shells = [c * k for k in defaults.CAPTURE_SHELLS]
     per = phi.rows // len(shells)
     Z = _on_shells(_directions(Q, per - 2 * len(Q)), shells)
-    ratio = _ratios(phi, x, Q, P, Z)
+    ratio = _ratios(phi, x, Q, L, Z)
     rng = np.random.default_rng(_SEED)
     starts, each = defaults.CAPTURE_ASCENT_STARTS, per // defaults.CAPTURE_ASCENT_STARTS
     for _ in range(defaults.CAPTURE_SEARCH_ROUNDS):
@@ -157,7 +155,7 @@ def _contracts(phi: _Map, x, Q, P: int, c: float) -> bool:
             Z, axis=1, keepdims=True
         ) * rng.normal(size=Z.shape)
         Z *= np.sqrt(level / np.einsum("li,ij,lj->l", Z, Q, Z))[:, None]
-        ratio = _ratios(phi, x, Q, P, Z)
+        ratio = _ratios(phi, x, Q, L, Z)
         per = starts * each
     return bool(np.all(ratio < 1))
 
@@ -194,138 +192,6 @@ def _level(phi: _Map, x, M, P: int, rho: float) -> tuple[float, np.ndarray] | No
     return None
 
 
-def _orbit_points(phi: _Map, orbit) -> tuple[list, list]:
-    """The orbit's P points on the section and the Floquet matrix of Phi^P at each."""
-    P, dim = orbit.period, len(orbit.state)
-    points, steps = [np.asarray(orbit.state)], []
-    for _ in range(P):  # dPhi at each point, and the next point
-        core, s = phi.floquet
-        z, D, _, _ = floquet._forced_period(core, s.engine, points[-1], points[-1], np.eye(dim))
-        steps.append(np.asarray(D))
-        points.append(phi.lay.wrap(np.asarray(z)))
-    floquets = []
-    for j in range(P):
-        M = np.eye(dim)
-        for i in range(P):
-            M = steps[(j + i) % P] @ M
-        floquets.append(M)
-    return points[:P], floquets
-
-
-def _distance(lay: Layout, Y: np.ndarray, points: list) -> np.ndarray:
-    """Each row of `Y` (row, state): its distance to the nearest of `points` (max
-    over coordinates, angles wrapped)."""
-    return np.min([np.max(np.abs(lay.wrap(Y - x)), axis=1) for x in points], axis=0)
-
-
-def _mapped(phi: _Map, Y: np.ndarray, periods: int) -> np.ndarray:
-    """`phi` on any number of rows (in evaluations of its fixed row count)."""
-    return np.concatenate([phi(Y[i : i + phi.rows], periods) for i in range(0, len(Y), phi.rows)])
-
-
-def _returns(phi: _Map, Y: np.ndarray, max_period: int) -> tuple[np.ndarray, np.ndarray]:
-    """(how far each row of `Y` comes back, at which P) over P = 1..`max_period`
-    forcing periods: the smallest P whose return is within twice the best one's."""
-    Z, far = Y, []
-    for _ in range(max_period):
-        Z = _mapped(phi, Z, 1)
-        far.append(np.max(np.abs(phi.lay.wrap(Z - Y)), axis=1))
-    far = np.nan_to_num(np.array(far), nan=np.inf)  # (P, row)
-    best = far.min(axis=0)
-    return best, 1 + np.argmax(far <= 2 * best[None], axis=0)
-
-
-class _Found(NamedTuple):
-    """An orbit a region is built around: where its features come from (a row of the
-    pilot's trials, or of its own points' integration), its points and their P-period
-    Floquet matrices, how
-    many of the pilot's trials it is the orbit of, its slowest multiplier."""
-
-    source: int
-    points: list
-    floquets: list
-    count: int
-    rho: float
-
-
-def _orbit(model: ODEModel, s: Settings, phi: _Map, guess, period: int):
-    """(points, Floquet matrices, slowest multiplier) of the stable orbit Newton refines from
-    `guess`, or None."""
-    orbit = floquet.refine_orbit(model, guess, period, settings=s)
-    if not (orbit.converged and orbit.stable) or np.max(np.abs(orbit.multipliers)) >= 1:
-        return None
-    return (*_orbit_points(phi, orbit), float(np.max(np.abs(orbit.multipliers))))
-
-
-def _from_settled(model, s, phi: _Map, rows) -> tuple[list, np.ndarray]:
-    """The orbits of the pilot's settled periodic trials, each refined from the first
-    trial not on an orbit found before (at most `CAPTURE_REGIONS` tries), and the
-    ones whose trials settle by the test later than `min_blocks` allows."""
-    from .._status import Status
-
-    lay = Layout.of(model)
-    period = np.asarray(rows.features.disc["period"])
-    which = np.flatnonzero((np.asarray(rows.status) == Status.SETTLED) & (period > 0))
-    Y = np.asarray(rows.final, np.float64)[which]
-    owner = np.full(len(which), -1)  # -1: no orbit yet; -2: tried, none
-    found, tries = [], 0
-    for pos in range(len(which)):
-        if owner[pos] != -1 or tries >= defaults.CAPTURE_REGIONS:
-            continue
-        i, tries, owner[pos] = which[pos], tries + 1, -2
-        orbit = _orbit(model, s, phi, Y[pos], int(period[i]))
-        if orbit is None:
-            continue
-        near = (_distance(lay, Y, orbit[0]) < defaults.CAPTURE_SAME) & (owner == -1)
-        if not _distance(lay, Y[pos : pos + 1], orbit[0])[0] < defaults.CAPTURE_SAME:
-            continue  # Newton went to another orbit than the trial's
-        near[pos] = True
-        owner[near] = len(found)
-        found.append(_Found(int(i), orbit[0], orbit[1], int(near.sum()), orbit[2]))
-    # Where the orbit's trials settle by the test about as soon as they may finish
-    # (`min_blocks`), a region would settle none sooner: not worth its check.
-    blocks = np.asarray(rows.blocks)[which]
-    slow = np.array([np.mean(blocks[owner == o]) > s.min_blocks + s.judge_every
-                     for o in range(len(found))], bool)  # fmt: skip
-    return found, slow
-
-
-def _from_stopped(model, s, phi: _Map, Y: np.ndarray, found: list) -> list:
-    """(guess, period, points, Floquet matrices, count, rho) of the stable orbits the pilot's
-    stopped trials (last states `Y`) are slowly approaching: a trial that comes back
-    within `CAPTURE_RETURN` after P periods is refined by Newton, those near an orbit
-    known already skipped (near: within twice its return over 1 - rho, the distance a
-    linear contraction by rho leaves, at most `CAPTURE_NEAR`, plus `CAPTURE_SAME`);
-    at most `CAPTURE_REGIONS` tries, the best returning first."""
-    lay = Layout.of(model)
-    back, period = _returns(phi, Y, s.max_period)
-    owned = np.zeros(len(Y), bool)
-
-    def near(points, rho):
-        reach = np.minimum(2 * back / (1 - rho), defaults.CAPTURE_NEAR) + defaults.CAPTURE_SAME
-        return _distance(lay, Y, points) < reach
-
-    for f in found:
-        owned |= near(f.points, f.rho)
-    new, tries = [], 0
-    for u in np.argsort(back, kind="stable"):
-        if back[u] >= defaults.CAPTURE_RETURN or tries >= defaults.CAPTURE_REGIONS:
-            break
-        if owned[u]:
-            continue
-        tries += 1
-        # A spiralling approach comes back closest after a multiple of the orbit's
-        # period (complex multipliers): its divisors are tried first.
-        for P in (d for d in range(1, int(period[u]) + 1) if period[u] % d == 0):
-            orbit = _orbit(model, s, phi, Y[u], P)
-            if orbit is not None and near(orbit[0], orbit[2])[u]:
-                mine = near(orbit[0], orbit[2]) & ~owned
-                owned |= mine
-                new.append((orbit[0][0], P, *orbit[:2], int(mine.sum()), orbit[2]))
-                break
-    return new
-
-
 @float64
 def regions(model: ODEModel, s: Settings, rows, dtype, *, stopped=None, settle=None
             ) -> tuple[Capture, dict]:  # fmt: skip
@@ -338,25 +204,25 @@ def regions(model: ODEModel, s: Settings, rows, dtype, *, stopped=None, settle=N
     from .._status import Status
 
     phi = _Map(model, s, _rows(model.dim))
-    found, slow = _from_settled(model, s, phi, rows)
-    stable = len(found)
-    found = [f for f, w in zip(found, slow, strict=True) if w]
+    found, slow = pilot_orbits.from_settled(model, s, phi, rows)
     new = []
     if stopped is not None and int(stopped.count) and settle is not None:
-        new = _from_stopped(model, s, phi, np.asarray(stopped.final, np.float64), found)
-    sources = rows
+        new = pilot_orbits.from_stopped(model, s, phi, np.asarray(stopped.final, np.float64), found)
+    stable, found = len(found) + len(new), [f for f, w in zip(found, slow, strict=True) if w]
+    sources, unsettled = rows, 0
     if new:  # the orbits' own points, settled by the test: the features of their trials
-        own = settle(np.array([n[0] for n in new]))
+        own = settle(np.array([f.points[0] for f in new]))
         period = np.asarray(own.features.disc["period"])
-        ok = (np.asarray(own.status) == Status.SETTLED) & (period == [n[1] for n in new])
-        stable += len(new)
-        found += [_Found(len(rows.idx) + j, *n[2:]) for j, n in enumerate(new) if ok[j]]
+        ok = (np.asarray(own.status) == Status.SETTLED) & (period == [len(f.points) for f in new])
+        unsettled = int(np.sum(~ok))
+        found += [f._replace(source=len(rows.idx) + j) for j, f in enumerate(new) if ok[j]]
         sources = jax.tree.map(lambda a, b: np.concatenate([np.asarray(a), np.asarray(b)]),
                                rows._replace(count=None), own._replace(count=None))  # fmt: skip
     cap, about = _assembled(phi, sources, found, dtype)
     if not about["capture_orbit_count"]:
         why = ("no stable periodic orbit among the pilot's trials" if not stable else
-               "its orbits' trials settle at min_blocks already" if not found else
+               "its orbits' trials settle at min_blocks already" if not found and not unsettled
+               else "the settle test did not settle its orbits' own points" if not found else
                "no region around the pilot's orbits was verified")  # fmt: skip
         about["capture"] = f"off: {why}"
     return cap, about

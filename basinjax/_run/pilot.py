@@ -9,8 +9,9 @@ regions (`_linear/orbit_capture.py`), and every other trial, the stopped ones
 integrated again from their start, is settled once it is inside one. The pilot's
 trials are always integrated the same way and are the same trials, so a run's result
 depends on its seed, n and settings alone, with a store, a cluster or neither. Only
-runs of at least `CAPTURE_MIN_TRIALS` trials have a pilot: checking the regions costs
-a fixed time (0.4 s for Case 1's three), which a small run does not win back.
+runs of at least `CAPTURE_MIN_TRIALS` trials have a pilot: its stopped trials are
+integrated twice and checking the regions takes a fixed time (0.4 s for Case 1's
+three, 2.7 s for Case 2's thirteen), which a small run does not win back.
 """
 
 import dataclasses
@@ -93,7 +94,7 @@ def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take
 
     def settle(states: np.ndarray) -> Finished:  # orbits' own points: their features
         at = lambda full: states[np.minimum(full, len(states) - 1)]  # noqa: E731
-        own = dataclasses.replace(pilot, initial=at)
+        own = dataclasses.replace(pilot, initial=at, limit=None)
         return _integrated(own, [np.arange(len(states))], devices[:1], collect)
 
     finished, cut = _subset(rows, ~stopped), _subset(rows, stopped)
