@@ -30,24 +30,27 @@ def _same(a: xr.Dataset, b: xr.Dataset) -> None:
 
 
 def test_an_interrupted_precise_run_resumes_to_the_uninterrupted_result(tmp_path, monkeypatch):
-    plain = bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, **KW)
+    # Small queues: the second look's 1,000 trials in eight, so that an interrupt
+    # leaves some of them to the resumed run (a worker's current call is salvaged).
+    kw = {**KW, "lanes": 64, "chunk_size": 128}
+    plain = bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, **kw)
     assert plain.attrs["looks"] == 2 and plain.attrs["n"] == 2000  # the case meant
     real, writes = rule.Upto.write, []
 
     def crash_in_the_second_look(self, out):
         real(self, out)
-        if self.n > rule.looks(1000, 8000)[0]:
+        if self.n > rule.looks(1000, 8000)[0] and int(out.count):  # a write with trials
             writes.append(1)
             if len(writes) == 2:
                 raise KeyboardInterrupt  # after some of the second look's trials are on disk
 
     monkeypatch.setattr(rule.Upto, "write", crash_in_the_second_look)
     with pytest.raises(KeyboardInterrupt):
-        bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, store=tmp_path / "s", **KW)
+        bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, store=tmp_path / "s", **kw)
     monkeypatch.setattr(rule.Upto, "write", real)
     stored = bj._io.store.stored_trials(tmp_path / "s")
     assert 1000 < stored < 2000, stored  # the first look and part of the second
-    resumed = bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, store=tmp_path / "s", **KW)
+    resumed = bj.basin_stability(MODEL, RANGES, 8000, precision=TARGET, store=tmp_path / "s", **kw)
     _same(resumed, plain)
     assert bj._io.store.stored_trials(tmp_path / "s") == 2000  # nothing past the stop
 

@@ -438,3 +438,23 @@ def test_a_crash_during_a_merge_resumes_identically(tmp_path, monkeypatch, stage
     xr.testing.assert_identical(resumed, _no_store())
     (merged,) = _parts(store)
     assert _listed(store) == [merged] and set(_merged_from(store / merged)) == set(small)
+
+
+def test_the_trials_left_by_a_store_go_in_equal_queues_in_index_order():
+    """A resumed run (or one after a pilot) splits what is left evenly: full queues,
+    each worker the same share, not index windows with holes (one worker would wait
+    for the other at the end)."""
+    from basinjax._run.collect import Done
+    from basinjax._run.workers import pending_queues
+
+    done = Done(10_000)
+    rng = np.random.default_rng(4)
+    finished = np.union1d(np.arange(900), rng.choice(10_000, 3_000, replace=False))
+    done.mark(finished)
+    left = np.setdiff1d(np.arange(10_000), finished)
+    size, queues = pending_queues(done, 4096, 2, 512)
+    queues = list(queues)
+    assert size == 3584  # 6,373 left, two workers: 3,187 each, up to a multiple of 512
+    np.testing.assert_array_equal(np.concatenate(queues), left)
+    assert [len(q) for q in queues[:-1]] == [size] * (len(queues) - 1)
+    assert 0 < len(queues[-1]) <= size

@@ -24,7 +24,15 @@ from .._settings import Settings
 from . import memory, pilot
 from .collect import Collector
 from .finish import finish
-from .workers import Job, padded, pow2_at_least, queue_length, queues_of, run_local, run_on_cluster
+from .workers import (
+    Job,
+    padded,
+    pending_queues,
+    pow2_at_least,
+    queue_length,
+    run_local,
+    run_on_cluster,
+)
 
 
 def worker_devices(s: Settings) -> list:
@@ -132,8 +140,9 @@ def run(
                 collect=collect, ahead=ahead,
             )  # fmt: skip
             ahead = None
-        else:
-            queues = queues_of(collect.done, job.queue)
+        else:  # the trials a store holds left out, and the rest split evenly
+            size, queues = pending_queues(collect.done, s.chunk_size, len(devices), job.lanes)
+            job = dataclasses.replace(job, queue=size)
         if client is not None:
             run_on_cluster(client, job, list(queues), take, bar)
         else:

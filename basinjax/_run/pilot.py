@@ -26,7 +26,7 @@ from .._linear import orbit_capture
 from .._model import ODEModel
 from .._settings import Settings
 from .._status import Status
-from .workers import Job, queue_length, queues_of, run_local
+from .workers import Job, pending_queues, run_local
 
 
 def plan(model: ODEModel, s: Settings, n: int, done: int) -> dict | None:
@@ -102,10 +102,8 @@ def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take
     keep = np.isin(finished.idx, collect.done.pending(0, m))  # not in the store already
     if keep.any():
         bar.update(take(_subset(finished, keep)))
-    pending = collect.done.n - collect.done.count()
-    rest = queue_length(s.chunk_size, max(pending, 1), len(devices), job.lanes)
-    job = dataclasses.replace(job, capture=cap, queue=rest)
-    return job, about, queues_of(collect.done, job.queue)
+    rest, queues = pending_queues(collect.done, s.chunk_size, len(devices), job.lanes)
+    return dataclasses.replace(job, capture=cap, queue=rest), about, queues
 
 
 def _subset(rows: Finished, keep: np.ndarray) -> Finished:

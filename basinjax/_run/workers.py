@@ -61,13 +61,26 @@ def _ceil_div(a: int, b: int) -> int:
     return -(-a // b)
 
 
-def queues_of(done: Done, size: int, start: int = 0) -> Iterator[np.ndarray]:
-    """The unfinished trials from `start` on, in queues of at most `size`, made as they
-    are needed."""
-    for first in range(start, done.n, size):
-        idx = done.pending(first, min(first + size, done.n))
-        if len(idx):
-            yield idx
+def queues_of(done: Done, size: int) -> Iterator[np.ndarray]:
+    """The unfinished trials, in index order, in queues of `size` (the last one
+    shorter), made as they are needed from windows of indices: a store or a pilot
+    that finished some trials leaves no short queue in the middle (one worker would
+    then wait for the other at the end)."""
+    held = np.zeros(0, np.int64)
+    for first in range(0, done.n, size):
+        held = np.concatenate([held, done.pending(first, min(first + size, done.n))])
+        if len(held) >= size:
+            yield held[:size]
+            held = held[size:]
+    if len(held):
+        yield held
+
+
+def pending_queues(done: Done, chunk_size: int, workers: int, lanes: int) -> tuple[int, Iterator]:
+    """(queue length, the queues) of the trials not finished yet (none read from a
+    store, or finished by a pilot), split evenly between the workers."""
+    size = queue_length(chunk_size, max(done.n - done.count(), 1), workers, lanes)
+    return size, queues_of(done, size)
 
 
 def padded(job: Job, idx: np.ndarray):
