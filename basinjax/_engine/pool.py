@@ -303,6 +303,19 @@ def run_queue(
     return pool, qpos, out
 
 
+def joined(parts: list) -> Finished:
+    """Host rows (`finished_rows`) of several calls, one after another."""
+    rows = [p._replace(count=None) for p in parts]
+    out = jax.tree.map(lambda *a: np.concatenate([np.asarray(x) for x in a]), *rows)
+    return out._replace(count=np.int32(len(out.idx)))
+
+
+def subset(rows: Finished, keep) -> Finished:
+    """The host rows `keep` (a mask, or indices in the order wanted) of `rows`."""
+    part = jax.tree.map(lambda a: np.asarray(a)[keep], rows._replace(count=None))
+    return part._replace(count=np.int32(len(part.idx)))
+
+
 def finished_rows(out: Finished) -> Finished:
     """The finished rows of one call's output (on the host): only they travel on,
     copied (a slice would keep the whole call's output alive while the collector

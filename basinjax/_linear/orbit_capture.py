@@ -36,6 +36,7 @@ import numpy as np
 from .. import defaults
 from .._engine import step
 from .._engine.capture import Capture
+from .._engine.pool import joined
 from .._engine.step import in_dtype
 from .._float64 import float64
 from .._identify import record, symmetry
@@ -70,8 +71,9 @@ def _period(model: ODEModel, s, Y):
 
 
 class _Map:
-    """Phi^L of the run's own engine (its step, its fast functions, in float64) on a
-    fixed number of rows: one compiled period for every L, level and orbit."""
+    """Phi^L of the run's own engine (its step, its fast functions, in float64) on any
+    number of rows, in evaluations of a fixed number: one compiled period for every
+    L, level and orbit."""
 
     def __init__(self, model: ODEModel, s: Settings, rows: int):
         self.core = in_dtype(symmetry.resolve(model), np.float64)
@@ -79,6 +81,10 @@ class _Map:
         self.floquet = floquet._forced_setup(model, s)  # Newton's (native functions)
 
     def __call__(self, Y: np.ndarray, periods: int) -> np.ndarray:
+        return np.concatenate([self._rows(Y[i : i + self.rows], periods)
+                               for i in range(0, max(len(Y), 1), self.rows)])  # fmt: skip
+
+    def _rows(self, Y: np.ndarray, periods: int) -> np.ndarray:
         full = np.zeros((self.rows, Y.shape[1]))
         full[: len(Y)] = Y
         Z = jnp.asarray(full)
@@ -216,8 +222,7 @@ def regions(model: ODEModel, s: Settings, rows, dtype, *, stopped=None, settle=N
         ok = (np.asarray(own.status) == Status.SETTLED) & (period == [len(f.points) for f in new])
         unsettled = int(np.sum(~ok))
         found += [f._replace(source=len(rows.idx) + j) for j, f in enumerate(new) if ok[j]]
-        sources = jax.tree.map(lambda a, b: np.concatenate([np.asarray(a), np.asarray(b)]),
-                               rows._replace(count=None), own._replace(count=None))  # fmt: skip
+        sources = joined([rows, own])
     cap, about = _assembled(phi, sources, found, dtype)
     if not about["capture_orbit_count"]:
         why = ("no stable periodic orbit among the pilot's trials" if not stable else

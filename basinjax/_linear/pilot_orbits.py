@@ -43,17 +43,12 @@ def _distance(lay: Layout, Y: np.ndarray, points: list) -> np.ndarray:
     return np.min([np.max(np.abs(lay.wrap(Y - x)), axis=1) for x in points], axis=0)
 
 
-def _mapped(phi, Y: np.ndarray, periods: int) -> np.ndarray:
-    """`phi` on any number of rows (in evaluations of its fixed row count)."""
-    return np.concatenate([phi(Y[i : i + phi.rows], periods) for i in range(0, len(Y), phi.rows)])
-
-
 def _returns(phi, Y: np.ndarray, max_period: int) -> tuple[np.ndarray, np.ndarray]:
     """(how far each row of `Y` comes back, at which P) over P = 1..`max_period`
     forcing periods: the smallest P whose return is within twice the best one's."""
     Z, far = Y, []
     for _ in range(max_period):
-        Z = _mapped(phi, Z, 1)
+        Z = phi(Z, 1)
         far.append(np.max(np.abs(phi.lay.wrap(Z - Y)), axis=1))
     far = np.nan_to_num(np.array(far), nan=np.inf)  # (P, row)
     best = far.min(axis=0)

@@ -17,11 +17,10 @@ three, 2.7 s for Case 2's thirteen), which a small run does not win back.
 import dataclasses
 from collections.abc import Iterator
 
-import jax
 import numpy as np
 
 from .. import defaults
-from .._engine.pool import Finished
+from .._engine.pool import Finished, joined, subset
 from .._linear import orbit_capture
 from .._model import ODEModel
 from .._settings import Settings
@@ -46,11 +45,8 @@ def plan(model: ODEModel, s: Settings, n: int, done: int) -> dict | None:
 def _joined(parts: list) -> Finished:
     """The pilot's finished trials in index order: the order they finished in depends
     on the workers, lanes and queues, and the regions must not."""
-    rows = [p._replace(count=None) for p in parts if int(p.count)]
-    joined = jax.tree.map(lambda *a: np.concatenate(a), *rows)
-    order = np.argsort(joined.idx, kind="stable")
-    joined = jax.tree.map(lambda a: a[order], joined)
-    return joined._replace(count=np.int32(len(order)))
+    rows = joined([p for p in parts if int(p.count)])
+    return subset(rows, np.argsort(rows.idx, kind="stable"))
 
 
 def blocks(s: Settings) -> int:
@@ -97,18 +93,13 @@ def run(model: ODEModel, s: Settings, job: Job, devices, shapes, *, y0_all, take
         own = dataclasses.replace(pilot, initial=at, limit=None)
         return _integrated(own, [np.arange(len(states))], devices[:1], collect)
 
-    finished, cut = _subset(rows, ~stopped), _subset(rows, stopped)
+    finished, cut = subset(rows, ~stopped), subset(rows, stopped)
     cap, about = orbit_capture.regions(model, s, finished, job.dtype, stopped=cut, settle=settle)
     keep = np.isin(finished.idx, collect.done.pending(0, m))  # not in the store already
     if keep.any():
-        bar.update(take(_subset(finished, keep)))
+        bar.update(take(subset(finished, keep)))
     rest, queues = pending_queues(collect.done, s.chunk_size, len(devices), job.lanes)
     return dataclasses.replace(job, capture=cap, queue=rest), about, queues
-
-
-def _subset(rows: Finished, keep: np.ndarray) -> Finished:
-    part = jax.tree.map(lambda a: a[keep], rows._replace(count=None))
-    return part._replace(count=np.int32(np.sum(keep)))
 
 
 class _Quiet:
